@@ -1,0 +1,2 @@
+//! Fluid benchmark (placeholder until the bench lands).
+fn main() {}

@@ -1,0 +1,37 @@
+//! Errors raised by the simulation: bad parameters, and runs that stop being finite.
+use std::fmt;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimError {
+    /// A parameter is out of range; the message names it.
+    InvalidParameter(String),
+    /// A stage produced NaN/Inf or a blow-up.
+    Diverged {
+        stage: &'static str,
+        step: u64,
+        detail: String,
+    },
+    /// A time step above a method's stability limit.
+    UnstableTimeStep(String),
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SimError::InvalidParameter(m) => write!(f, "{m}"),
+            SimError::Diverged { stage, step, detail } => {
+                write!(f, "simulation diverged in stage '{stage}' at step {step}: {detail}")
+            }
+            SimError::UnstableTimeStep(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}
+
+pub type SimResult<T> = Result<T, SimError>;
+
+/// Shorthand for an [`SimError::InvalidParameter`].
+pub fn invalid<T>(msg: impl Into<String>) -> SimResult<T> {
+    Err(SimError::InvalidParameter(msg.into()))
+}

@@ -1,0 +1,96 @@
+//! Advection of the face velocities by themselves, `∂u/∂t + (u·∇)u = 0`.
+//!
+//! Schemes ([`AdvectionScheme`]):
+//! - [`semi_lagrangian`]: Stam's unconditionally stable method with an RK2 (midpoint) backtrace and
+//!   trilinear interpolation — first order, diffusive, the default;
+//! - [`maccormack`]: MacCormack (Selle et al. 2008) and BFECC (Kim et al. 2005) error-corrected
+//!   semi-Lagrangian steps, second order, clamped against new extrema;
+//! - [`foster_metaxas`]: the explicit finite-difference advection of Foster & Metaxas (1996), the
+//!   original system's, stable only for `dt·max(|u|+|v|+|w|)/dx ≤ 1` — larger steps are refused.
+
+pub mod foster_metaxas;
+pub mod maccormack;
+pub mod semi_lagrangian;
+
+use crate::error::SimResult;
+use crate::grid::{FaceMasks, GridDims, MacVelocity};
+use serde::{Deserialize, Serialize};
+
+/// Advection scheme.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum AdvectionScheme {
+    /// Semi-Lagrangian, RK2 backtrace, trilinear interpolation (Stam 1999).
+    #[default]
+    SemiLagrangian,
+    /// MacCormack with extremum clamping (Selle et al. 2008).
+    MacCormack,
+    /// Back-and-forth error compensation and correction with clamping (Kim et al. 2005).
+    Bfecc,
+    /// Explicit upwind finite differences (Foster & Metaxas 1996); CFL-limited.
+    FosterMetaxas,
+    /// Advection switched off (Stokes flow).
+    None,
+}
+
+/// Scratch face fields; the viscosity solve borrows them after advection.
+#[derive(Debug)]
+pub struct AdvectWorkspace {
+    /// Copy of the velocity before advection (the advecting field).
+    pub src: MacVelocity,
+    pub tmp1: MacVelocity,
+    pub tmp2: MacVelocity,
+}
+
+impl AdvectWorkspace {
+    pub fn new(dims: GridDims) -> Self {
+        Self {
+            src: MacVelocity::zeros(dims),
+            tmp1: MacVelocity::zeros(dims),
+            tmp2: MacVelocity::zeros(dims),
+        }
+    }
+    pub fn bytes(&self) -> usize {
+        12 * self.src.c.iter().map(Vec::len).sum::<usize>()
+    }
+}
+
+/// Advect `vel` by itself over `dt` seconds with `scheme`.
+pub fn advect(
+    vel: &mut MacVelocity,
+    masks: &FaceMasks,
+    periodic: [bool; 3],
+    scheme: AdvectionScheme,
+    dt: f32,
+    ws: &mut AdvectWorkspace,
+) -> SimResult<()> {
+    if scheme == AdvectionScheme::None {
+        return Ok(());
+    }
+    copy_into(&mut ws.src, vel);
+    match scheme {
+        AdvectionScheme::SemiLagrangian => {
+            semi_lagrangian::advect_field(&ws.src, &ws.src, vel, masks, periodic, dt);
+        }
+        AdvectionScheme::MacCormack => {
+            maccormack::maccormack(&ws.src, vel, masks, periodic, dt, &mut ws.tmp1, &mut ws.tmp2);
+        }
+        AdvectionScheme::Bfecc => {
+            maccormack::bfecc(&ws.src, vel, masks, periodic, dt, &mut ws.tmp1, &mut ws.tmp2);
+        }
+        AdvectionScheme::FosterMetaxas => {
+            foster_metaxas::advect(&ws.src, vel, masks, periodic, dt)?;
+        }
+        AdvectionScheme::None => unreachable!(),
+    }
+    Ok(())
+}
+
+pub(crate) fn copy_into(dst: &mut MacVelocity, src: &MacVelocity) {
+    use rayon::prelude::*;
+    for a in 0..3 {
+        dst.c[a]
+            .par_iter_mut()
+            .zip(src.c[a].par_iter())
+            .for_each(|(d, s)| *d = *s);
+    }
+}

@@ -1,0 +1,51 @@
+//! Semi-Lagrangian advection (Stam 1999): the new value at a face is the old field sampled at the
+//! point that the flow carries onto the face in `dt`, found by an RK2 (midpoint) backtrace
+//! `x* = x − dt·u(x − ½dt·u(x))`. Trilinear sampling never creates new extrema, so the scheme is
+//! stable at any time step; its error is first order with numerical diffusion ∝ dx.
+
+use crate::grid::{sample_face, sample_velocity, FaceMasks, MacVelocity};
+use rayon::prelude::*;
+
+/// RK2 backtrace of point `x` through `vel` over `dt` (negative `dt` traces forward).
+#[inline]
+pub fn backtrace(vel: &MacVelocity, x: [f32; 3], dt: f32, periodic: [bool; 3]) -> [f32; 3] {
+    let u1 = sample_velocity(vel, x, periodic);
+    let xm = [
+        x[0] - 0.5 * dt * u1[0],
+        x[1] - 0.5 * dt * u1[1],
+        x[2] - 0.5 * dt * u1[2],
+    ];
+    let u2 = sample_velocity(vel, xm, periodic);
+    [x[0] - dt * u2[0], x[1] - dt * u2[1], x[2] - dt * u2[2]]
+}
+
+/// `out = q` advected through `vel` over `dt`. Fixed faces copy `q` unchanged.
+pub fn advect_field(
+    vel: &MacVelocity,
+    q: &MacVelocity,
+    out: &mut MacVelocity,
+    masks: &FaceMasks,
+    periodic: [bool; 3],
+    dt: f32,
+) {
+    let dims = vel.dims;
+    for axis in 0..3 {
+        let s = dims.face_shape(axis);
+        let qa = &q.c[axis];
+        let fixed = &masks.fixed[axis];
+        out.c[axis].par_chunks_mut(s[0]).enumerate().for_each(|(row, o)| {
+            let j = row % s[1];
+            let k = row / s[1];
+            let base = row * s[0];
+            for (i, oi) in o.iter_mut().enumerate() {
+                if fixed[base + i] != 0 {
+                    *oi = qa[base + i];
+                    continue;
+                }
+                let x = dims.face_pos(axis, i, j, k);
+                let xb = backtrace(vel, x, dt, periodic);
+                *oi = sample_face(qa, &dims, axis, xb, periodic);
+            }
+        });
+    }
+}

@@ -1,0 +1,114 @@
+//! The incompressible fluid: 3D Navier–Stokes on the MAC grid of [`crate::grid::mac`].
+//!
+//! `∂u/∂t + (u·∇)u = −∇p/ρ + ν∇²u + g + f`, `∇·u = 0`, split into stages (Stam 1999):
+//! body forces ([`forces`]) → advection ([`advect`]) → implicit viscosity ([`viscosity`]) →
+//! boundary conditions ([`boundary`]) → pressure projection ([`project`]).
+//! [`FluidParams`] are the knobs, [`FluidState`] the fields a checkpoint holds, and
+//! [`FluidWorkspace`] the scratch that is rebuilt, never saved.
+
+pub mod advect;
+pub mod boundary;
+pub mod forces;
+pub mod project;
+pub mod viscosity;
+
+use crate::grid::{CellFlags, DomainBoundaries, FaceMasks, GridDims, MacVelocity};
+use serde::{Deserialize, Serialize};
+
+pub use advect::AdvectionScheme;
+pub use project::{PressureParams, PressureSolver, SolveStats};
+pub use viscosity::ViscosityParams;
+
+/// Fluid parameters (SI).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FluidParams {
+    /// Density ρ (kg/m³). Default 1000 (water).
+    pub density: f32,
+    /// Kinematic viscosity ν (m²/s). Default 1e-6 (water). 0 skips the viscosity stage.
+    pub viscosity: f32,
+    /// Uniform body acceleration (m/s²), e.g. gravity or a driving pressure gradient. Default 0.
+    pub body_acceleration: [f32; 3],
+    /// Advection scheme. Default semi-Lagrangian.
+    pub advection: AdvectionScheme,
+    /// Pressure projection.
+    pub pressure: PressureParams,
+    /// Implicit viscosity solve.
+    pub viscosity_solver: ViscosityParams,
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self {
+            density: 1000.0,
+            viscosity: 1e-6,
+            body_acceleration: [0.0; 3],
+            advection: AdvectionScheme::default(),
+            pressure: PressureParams::default(),
+            viscosity_solver: ViscosityParams::default(),
+        }
+    }
+}
+
+/// The fluid's mutable fields.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FluidState {
+    /// Face velocities (m/s).
+    pub vel: MacVelocity,
+    /// Cell-centred pressure (Pa), also the projection's warm start.
+    pub pressure: Vec<f32>,
+    /// Force-density accumulator on faces (m/s²): coupling and users add to it; the body-force
+    /// stage applies it and clears it.
+    pub force: MacVelocity,
+}
+
+impl FluidState {
+    pub fn new(dims: GridDims) -> Self {
+        Self {
+            vel: MacVelocity::zeros(dims),
+            pressure: vec![0.0; dims.cells()],
+            force: MacVelocity::zeros(dims),
+        }
+    }
+    pub fn bytes(&self) -> usize {
+        4 * (self.vel.c.iter().map(Vec::len).sum::<usize>() * 2 + self.pressure.len())
+    }
+}
+
+/// Derived geometry: solid cells and fixed faces (rebuilt when boundaries change).
+#[derive(Clone, Debug)]
+pub struct FluidGeometry {
+    pub flags: CellFlags,
+    pub masks: FaceMasks,
+    pub bc: DomainBoundaries,
+}
+
+impl FluidGeometry {
+    pub fn new(flags: CellFlags, bc: DomainBoundaries) -> Self {
+        let masks = FaceMasks::build(&flags, &bc);
+        Self { flags, masks, bc }
+    }
+    pub fn bytes(&self) -> usize {
+        self.flags.solid.len() + self.masks.fixed.iter().map(Vec::len).sum::<usize>()
+    }
+}
+
+/// Fluid scratch.
+#[derive(Debug)]
+pub struct FluidWorkspace {
+    pub advect: advect::AdvectWorkspace,
+    pub viscosity: viscosity::ViscosityWorkspace,
+    pub pressure: project::PressureWorkspace,
+}
+
+impl FluidWorkspace {
+    pub fn new(geom: &FluidGeometry) -> Self {
+        Self {
+            advect: advect::AdvectWorkspace::new(geom.flags.dims),
+            viscosity: viscosity::ViscosityWorkspace::default(),
+            pressure: project::PressureWorkspace::new(&geom.flags, &geom.masks, &geom.bc),
+        }
+    }
+    pub fn bytes(&self) -> usize {
+        self.advect.bytes() + self.viscosity.bytes() + self.pressure.bytes()
+    }
+}

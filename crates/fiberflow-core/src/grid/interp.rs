@@ -1,0 +1,137 @@
+//! Trilinear interpolation of MAC face fields at arbitrary points, and its adjoint (spreading).
+//!
+//! Sampling component `axis` at world position `x` (m): along `axis` the grid coordinate is
+//! `x/dx` (faces sit on integer coordinates), along the two other axes `x/dx − ½` (faces sit at
+//! cell-centre heights). Off a periodic axis the coordinate is clamped to the stored range, which
+//! extrapolates with zero gradient outside it. On a periodic axis it wraps, and the duplicate face
+//! `n` is folded onto face `0`, so every stencil names each degree of freedom once and spreading
+//! with [`trilinear_stencil`] is exactly the transpose of interpolating with it.
+
+use super::mac::{GridDims, MacVelocity};
+
+/// Eight `(flat face index, weight)` pairs; weights are non-negative and sum to 1.
+pub type Stencil8 = [(u32, f32); 8];
+
+#[inline]
+fn axis_coord(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> (usize, usize, f32) {
+    if periodic {
+        let n = n_cells as f32;
+        let mut g = g.rem_euclid(n);
+        if g >= n {
+            g = 0.0;
+        }
+        let i0 = (g.floor() as usize).min(n_cells - 1);
+        let t = g - i0 as f32;
+        (i0, (i0 + 1) % n_cells, t)
+    } else {
+        let max = (n_faces - 1) as f32;
+        if n_faces == 1 {
+            return (0, 0, 0.0);
+        }
+        let g = if g.is_nan() { 0.0 } else { g.clamp(0.0, max) };
+        let i0 = (g.floor() as usize).min(n_faces - 2);
+        (i0, i0 + 1, g - i0 as f32)
+    }
+}
+
+/// The trilinear stencil of face component `axis` at world position `pos` (m).
+#[inline]
+pub fn trilinear_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> Stencil8 {
+    let s = dims.face_shape(axis);
+    let inv = 1.0 / dims.dx;
+    let mut c = [(0usize, 0usize, 0.0f32); 3];
+    for b in 0..3 {
+        let g = if b == axis { pos[b] * inv } else { pos[b] * inv - 0.5 };
+        c[b] = axis_coord(g, s[b], dims.n[b], periodic[b]);
+    }
+    let (sx, sxy) = (s[0], s[0] * s[1]);
+    let mut out = [(0u32, 0.0f32); 8];
+    let mut q = 0;
+    for dk in 0..2 {
+        let (k, wk) = if dk == 0 {
+            (c[2].0, 1.0 - c[2].2)
+        } else {
+            (c[2].1, c[2].2)
+        };
+        for dj in 0..2 {
+            let (j, wj) = if dj == 0 {
+                (c[1].0, 1.0 - c[1].2)
+            } else {
+                (c[1].1, c[1].2)
+            };
+            for di in 0..2 {
+                let (i, wi) = if di == 0 {
+                    (c[0].0, 1.0 - c[0].2)
+                } else {
+                    (c[0].1, c[0].2)
+                };
+                out[q] = ((i + sx * j + sxy * k) as u32, wi * wj * wk);
+                q += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Interpolate one face component at `pos`.
+#[inline]
+pub fn sample_face(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> f32 {
+    trilinear_stencil(dims, axis, pos, periodic)
+        .iter()
+        .map(|&(i, w)| w * field[i as usize])
+        .sum()
+}
+
+/// Interpolate the full velocity vector (m/s) at `pos`.
+#[inline]
+pub fn sample_velocity(vel: &MacVelocity, pos: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
+    [
+        sample_face(&vel.c[0], &vel.dims, 0, pos, periodic),
+        sample_face(&vel.c[1], &vel.dims, 1, pos, periodic),
+        sample_face(&vel.c[2], &vel.dims, 2, pos, periodic),
+    ]
+}
+
+/// Add `value·weight` onto the faces of the stencil of `pos` (the adjoint of [`sample_face`]).
+#[inline]
+pub fn spread_face(field: &mut [f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3], value: f32) {
+    for (i, w) in trilinear_stencil(dims, axis, pos, periodic) {
+        field[i as usize] += w * value;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolation_is_exact_for_linear_fields() {
+        let d = GridDims::new(6, 5, 4, 0.1);
+        let mut v = MacVelocity::zeros(d);
+        v.fill_with(|a, p| 1.0 + (a as f32 + 1.0) * p[0] - 2.0 * p[1] + 0.5 * p[2]);
+        for &p in &[[0.23f32, 0.31, 0.17], [0.05, 0.07, 0.26], [0.51, 0.44, 0.06]] {
+            for a in 0..3 {
+                let exact = 1.0 + (a as f32 + 1.0) * p[0] - 2.0 * p[1] + 0.5 * p[2];
+                let got = sample_face(&v.c[a], &d, a, p, [false; 3]);
+                assert!((got - exact).abs() < 1e-5, "axis {a} at {p:?}: {got} vs {exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn spreading_is_the_adjoint_of_interpolation() {
+        // <S f, g> == f · <I g> for random g and a point force f, periodic or not.
+        let d = GridDims::new(5, 4, 3, 0.2);
+        for periodic in [[false; 3], [true, false, true]] {
+            let g: Vec<f32> = (0..d.faces(1)).map(|i| ((i * 7919) % 101) as f32 * 0.01).collect();
+            let p = [0.93f32, 0.11, 0.57];
+            let mut s = vec![0.0f32; d.faces(1)];
+            spread_face(&mut s, &d, 1, p, periodic, 2.5);
+            let lhs: f64 = s.iter().zip(&g).map(|(a, b)| (*a as f64) * (*b as f64)).sum();
+            let rhs = 2.5 * sample_face(&g, &d, 1, p, periodic) as f64;
+            assert!((lhs - rhs).abs() < 1e-5, "{lhs} vs {rhs}");
+            let total: f32 = s.iter().sum();
+            assert!((total - 2.5).abs() < 1e-5);
+        }
+    }
+}

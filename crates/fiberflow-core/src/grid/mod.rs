@@ -1,0 +1,9 @@
+//! The Eulerian grid: the MAC layout ([`mac`]), boundaries and obstacles ([`flags`]) and the
+//! interpolation/spreading kernels that connect grid and particles ([`interp`]).
+pub mod flags;
+pub mod interp;
+pub mod mac;
+
+pub use flags::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, InflowProfile, Obstacle};
+pub use interp::{sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8};
+pub use mac::{det_sum, det_sum_range, GridDims, MacVelocity};

@@ -1,0 +1,23 @@
+//! # fiberflow-core
+//!
+//! Thin fibers moving in an incompressible fluid with two-way drag coupling (after Genevaux,
+//! Habibi & Dischler 2003 and Foster & Metaxas 1996). A pure library: no I/O, no Python.
+//!
+//! - [`grid`]: the MAC grid convention (read [`grid::mac`] first), boundaries, obstacles, kernels;
+//! - [`fluid`]: Navier–Stokes stages (forces, advection, viscosity, boundaries, projection);
+//! - [`fibers`], [`coupling`], [`tracers`]: the Lagrangian side;
+//! - [`sim`]: [`Simulation::step`], the list of stages.
+//!
+//! All quantities are SI. Parallel with rayon; results are bitwise identical for any thread count.
+
+pub mod coupling;
+pub mod error;
+pub mod fibers;
+pub mod fluid;
+pub mod grid;
+pub mod sim;
+pub mod timing;
+pub mod tracers;
+
+pub use error::{SimError, SimResult};
+pub use sim::{Diagnostics, SimParams, SimState, Simulation};

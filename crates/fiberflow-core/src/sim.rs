@@ -1,0 +1,308 @@
+//! [`Simulation::step`]: the stage list of one time step, top to bottom.
+//!
+//! Order (forces on both systems first, then each system integrated):
+//! 1. `fiber_forces` — elastic, gravity/buoyancy and penalty forces on fiber particles;
+//! 2. `coupling` — drag `f = c(u(x) − v)` between fluid and fibers; impulses on the fibers and the
+//!    equal and opposite force density on the fluid faces;
+//! 3. `body_forces` — uniform acceleration + force-density accumulator on the fluid;
+//! 4. `advection`, 5. `viscosity`, 6. `boundary`, 7. `pressure` — the fluid solve;
+//! 8. `fiber_integrate` — fiber positions and velocities;
+//! 9. `tracers` — massless markers through the new velocity.
+//!
+//! With `max_cfl > 0` a step is split into equal substeps so that each stays under that CFL number.
+
+use crate::coupling::CouplingParams;
+use crate::error::{invalid, SimError, SimResult};
+use crate::fibers::FiberSet;
+use crate::fluid::{self, FluidGeometry, FluidParams, FluidState, FluidWorkspace, SolveStats};
+use crate::grid::{det_sum, CellFlags, DomainBoundaries, GridDims, Obstacle};
+use crate::timing::StageTimes;
+use crate::tracers::TracerSet;
+use serde::{Deserialize, Serialize};
+
+/// Everything that defines a simulation and is not state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimParams {
+    pub grid: GridDims,
+    pub boundaries: DomainBoundaries,
+    pub obstacles: Vec<Obstacle>,
+    pub fluid: FluidParams,
+    pub coupling: CouplingParams,
+    /// CFL number that triggers substepping; 0 disables it. Default 0.
+    pub max_cfl: f32,
+    /// Largest speed (m/s) considered physical; above it the step fails as a blow-up. Default 1e4.
+    pub blowup_speed: f32,
+}
+
+impl SimParams {
+    pub fn new(grid: GridDims) -> Self {
+        Self {
+            grid,
+            boundaries: DomainBoundaries::closed(),
+            obstacles: Vec::new(),
+            fluid: FluidParams::default(),
+            coupling: CouplingParams::default(),
+            max_cfl: 0.0,
+            blowup_speed: 1e4,
+        }
+    }
+    /// Check ranges; the message names the parameter.
+    pub fn validate(&self) -> SimResult<()> {
+        let g = &self.grid;
+        if !(g.dx > 0.0 && g.dx.is_finite()) {
+            return invalid(format!("grid.dx must be > 0 (got {})", g.dx));
+        }
+        if g.n.iter().any(|&n| n == 0) {
+            return invalid(format!(
+                "grid.resolution must be ≥ 1 cell on every axis (got {:?})",
+                g.n
+            ));
+        }
+        if !(self.fluid.density > 0.0 && self.fluid.density.is_finite()) {
+            return invalid(format!("fluid.density must be > 0 (got {})", self.fluid.density));
+        }
+        if !(self.fluid.viscosity >= 0.0 && self.fluid.viscosity.is_finite()) {
+            return invalid(format!("fluid.viscosity must be ≥ 0 (got {})", self.fluid.viscosity));
+        }
+        if !(self.fluid.pressure.tolerance > 0.0) {
+            return invalid(format!(
+                "fluid.pressure.tolerance must be > 0 (got {})",
+                self.fluid.pressure.tolerance
+            ));
+        }
+        if self.fluid.pressure.max_iterations == 0 {
+            return invalid("fluid.pressure.max_iterations must be ≥ 1");
+        }
+        if !(self.max_cfl >= 0.0) {
+            return invalid(format!("max_cfl must be ≥ 0 (got {})", self.max_cfl));
+        }
+        self.boundaries.validate().map_err(SimError::InvalidParameter)?;
+        Ok(())
+    }
+}
+
+/// All mutable state: exactly what a checkpoint needs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimState {
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    pub fluid: FluidState,
+    pub fibers: FiberSet,
+    pub tracers: TracerSet,
+}
+
+/// Figures of the last step.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Diagnostics {
+    /// Max |∇·u| after projection (1/s).
+    pub max_divergence: f64,
+    /// Kinetic energy ½ρ∫|u|² (J), faces weighted by dx³.
+    pub kinetic_energy: f64,
+    /// Fluid momentum ρ∫u (kg·m/s).
+    pub momentum: [f64; 3],
+    /// CFL number dt·max|u|/dx of the last (sub)step.
+    pub cfl: f64,
+    /// Substeps taken in the last step.
+    pub substeps: usize,
+    /// Last pressure solve.
+    pub pressure: SolveStats,
+    /// Viscosity CG iterations (sum over components) in the last substep.
+    pub viscosity_iterations: usize,
+}
+
+/// A simulation: parameters, state, derived geometry, scratch and timers.
+pub struct Simulation {
+    pub params: SimParams,
+    pub state: SimState,
+    pub geometry: FluidGeometry,
+    pub workspace: FluidWorkspace,
+    pub timers: StageTimes,
+    pub diagnostics: Diagnostics,
+}
+
+impl Simulation {
+    pub fn new(params: SimParams) -> SimResult<Self> {
+        params.validate()?;
+        let flags = CellFlags::from_obstacles(params.grid, &params.obstacles);
+        if flags.fluid_cells() == 0 {
+            return invalid("obstacles fill the whole domain: no fluid cell is left");
+        }
+        let geometry = FluidGeometry::new(flags, params.boundaries.clone());
+        let workspace = FluidWorkspace::new(&geometry);
+        let mut state = SimState {
+            time: 0.0,
+            step: 0,
+            fluid: FluidState::new(params.grid),
+            fibers: FiberSet::default(),
+            tracers: TracerSet::default(),
+        };
+        fluid::boundary::enforce(&mut state.fluid.vel, &geometry.masks, &geometry.bc);
+        Ok(Self {
+            params,
+            state,
+            geometry,
+            workspace,
+            timers: StageTimes::default(),
+            diagnostics: Diagnostics::default(),
+        })
+    }
+
+    /// Rebuild derived geometry after `params.boundaries` or `params.obstacles` changed.
+    pub fn rebuild_geometry(&mut self) -> SimResult<()> {
+        self.params.validate()?;
+        let flags = CellFlags::from_obstacles(self.params.grid, &self.params.obstacles);
+        self.geometry = FluidGeometry::new(flags, self.params.boundaries.clone());
+        self.workspace = FluidWorkspace::new(&self.geometry);
+        Ok(())
+    }
+
+    /// Heap bytes of fluid state + derived geometry + all fluid solver workspace.
+    pub fn fluid_bytes(&self) -> usize {
+        self.state.fluid.bytes() + self.geometry.bytes() + self.workspace.bytes()
+    }
+
+    /// Advance by `dt` seconds (split into substeps when `max_cfl` asks for it).
+    pub fn step(&mut self, dt: f32) -> SimResult<&Diagnostics> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return invalid(format!("dt must be > 0 (got {dt})"));
+        }
+        let dx = self.params.grid.dx;
+        let substeps = if self.params.max_cfl > 0.0 {
+            let cfl = dt * self.state.fluid.vel.max_abs() / dx;
+            ((cfl / self.params.max_cfl).ceil() as usize).clamp(1, 1000)
+        } else {
+            1
+        };
+        self.timers.begin_step();
+        let h = dt / substeps as f32;
+        for _ in 0..substeps {
+            self.substep(h)?;
+        }
+        self.state.step += 1;
+        self.diagnostics.substeps = substeps;
+        self.update_diagnostics(h);
+        Ok(&self.diagnostics)
+    }
+
+    fn substep(&mut self, dt: f32) -> SimResult<()> {
+        let Simulation {
+            params,
+            state,
+            geometry,
+            workspace,
+            timers,
+            diagnostics,
+        } = self;
+        let periodic = geometry.bc.periodic_axes();
+        let fl = &mut state.fluid;
+        let step = state.step;
+
+        timers.time("fiber_forces", || {});
+        timers.time("coupling", || {});
+        timers.time("body_forces", || {
+            fluid::forces::apply_body_forces(
+                &mut fl.vel,
+                &mut fl.force,
+                &geometry.masks,
+                params.fluid.body_acceleration,
+                dt,
+            )
+        });
+        timers.time("advection", || {
+            fluid::advect::advect(
+                &mut fl.vel,
+                &geometry.masks,
+                periodic,
+                params.fluid.advection,
+                dt,
+                &mut workspace.advect,
+            )
+        })?;
+        diagnostics.viscosity_iterations = timers.time("viscosity", || {
+            fluid::viscosity::diffuse(
+                &mut fl.vel,
+                &geometry.masks,
+                &geometry.bc,
+                params.fluid.viscosity,
+                dt,
+                &params.fluid.viscosity_solver,
+                &mut workspace.advect,
+                &mut workspace.viscosity,
+            )
+        })?;
+        timers.time("boundary", || {
+            fluid::boundary::enforce(&mut fl.vel, &geometry.masks, &geometry.bc)
+        });
+        diagnostics.pressure = timers.time("pressure", || {
+            fluid::project::project(
+                &mut fl.vel,
+                &mut fl.pressure,
+                &geometry.flags,
+                &geometry.masks,
+                &geometry.bc,
+                params.fluid.density,
+                dt,
+                &params.fluid.pressure,
+                &mut workspace.pressure,
+            )
+        })?;
+        check_finite(&fl.vel, params.blowup_speed, "pressure", step)?;
+        timers.time("fiber_integrate", || {});
+        timers.time("tracers", || {});
+        state.time += dt as f64;
+        Ok(())
+    }
+
+    fn update_diagnostics(&mut self, h: f32) {
+        let vel = &self.state.fluid.vel;
+        let d = vel.dims;
+        let rho = self.params.fluid.density as f64;
+        let cell_vol = (d.dx as f64).powi(3);
+        let periodic = self.geometry.bc.periodic_axes();
+        let mut ke = 0.0;
+        let mut mom = [0.0; 3];
+        for a in 0..3 {
+            // On a periodic axis the duplicate face layer is counted once.
+            let s = d.face_shape(a);
+            let skip_last = periodic[a];
+            let weight = |idx: usize| -> f64 {
+                let coord = [idx % s[0], (idx / s[0]) % s[1], idx / (s[0] * s[1])];
+                let f = coord[a];
+                if skip_last && f == d.n[a] {
+                    0.0
+                } else if !skip_last && (f == 0 || f == d.n[a]) {
+                    0.5
+                } else {
+                    1.0
+                }
+            };
+            ke += det_sum(&vel.c[a], |i, &u| weight(i) * (u as f64) * (u as f64));
+            mom[a] = det_sum(&vel.c[a], |i, &u| weight(i) * u as f64) * rho * cell_vol;
+        }
+        let diag = &mut self.diagnostics;
+        diag.kinetic_energy = 0.5 * rho * cell_vol * ke;
+        diag.momentum = mom;
+        diag.cfl = (h * vel.max_abs() / d.dx) as f64;
+        diag.max_divergence = fluid::project::max_divergence(vel, &self.geometry.flags);
+    }
+}
+
+/// Fail with the stage's name if any velocity is NaN/Inf or above `limit` m/s.
+pub fn check_finite(vel: &crate::grid::MacVelocity, limit: f32, stage: &'static str, step: u64) -> SimResult<()> {
+    let m = vel.max_abs();
+    let bad = vel.c.iter().any(|c| c.iter().any(|x| !x.is_finite()));
+    if bad || !(m <= limit) {
+        return Err(SimError::Diverged {
+            stage,
+            step,
+            detail: if bad {
+                "velocity became NaN/Inf".into()
+            } else {
+                format!("max |u| = {m:.3e} m/s exceeds {limit:.1e} m/s")
+            },
+        });
+    }
+    Ok(())
+}
