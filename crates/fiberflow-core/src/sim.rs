@@ -11,13 +11,13 @@
 //!
 //! With `max_cfl > 0` a step is split into equal substeps so that each stays under that CFL number.
 
-use crate::coupling::CouplingParams;
+use crate::coupling::{CouplingParams, CouplingStats};
 use crate::error::{invalid, SimError, SimResult};
-use crate::fibers::FiberSet;
+use crate::fibers::{forces::FiberEnvironment, FiberParams, FiberSet};
 use crate::fluid::{self, FluidGeometry, FluidParams, FluidState, FluidWorkspace, SolveStats};
 use crate::grid::{det_sum, CellFlags, DomainBoundaries, GridDims, Obstacle};
 use crate::timing::StageTimes;
-use crate::tracers::TracerSet;
+use crate::tracers::{TracerParams, TracerSet};
 use serde::{Deserialize, Serialize};
 
 /// Everything that defines a simulation and is not state.
@@ -28,6 +28,10 @@ pub struct SimParams {
     pub obstacles: Vec<Obstacle>,
     pub fluid: FluidParams,
     pub coupling: CouplingParams,
+    /// Fiber gravity, penalty and integrator.
+    pub fibers: FiberParams,
+    /// Tracer count, seed, integrator and source.
+    pub tracers: TracerParams,
     /// CFL number that triggers substepping; 0 disables it. Default 0.
     pub max_cfl: f32,
     /// Largest speed (m/s) considered physical; above it the step fails as a blow-up. Default 1e4.
@@ -42,6 +46,8 @@ impl SimParams {
             obstacles: Vec::new(),
             fluid: FluidParams::default(),
             coupling: CouplingParams::default(),
+            fibers: FiberParams::default(),
+            tracers: TracerParams::default(),
             max_cfl: 0.0,
             blowup_speed: 1e4,
         }
@@ -77,6 +83,8 @@ impl SimParams {
             return invalid(format!("max_cfl must be ≥ 0 (got {})", self.max_cfl));
         }
         self.boundaries.validate().map_err(SimError::InvalidParameter)?;
+        self.fibers.validate()?;
+        self.tracers.validate()?;
         Ok(())
     }
 }
@@ -110,6 +118,12 @@ pub struct Diagnostics {
     pub pressure: SolveStats,
     /// Viscosity CG iterations (sum over components) in the last substep.
     pub viscosity_iterations: usize,
+    /// Impulses exchanged by the coupling over the last step (summed over substeps).
+    pub coupling: CouplingStats,
+    /// Fiber momentum Σ m v (kg·m/s) after the last step.
+    pub fiber_momentum: [f64; 3],
+    /// Tracers respawned in the last step.
+    pub tracers_respawned: usize,
 }
 
 /// A simulation: parameters, state, derived geometry, scratch and timers.
@@ -177,6 +191,8 @@ impl Simulation {
         };
         self.timers.begin_step();
         let h = dt / substeps as f32;
+        self.diagnostics.coupling = CouplingStats::default();
+        self.diagnostics.tracers_respawned = 0;
         for _ in 0..substeps {
             self.substep(h)?;
         }
@@ -198,9 +214,31 @@ impl Simulation {
         let periodic = geometry.bc.periodic_axes();
         let fl = &mut state.fluid;
         let step = state.step;
+        let time = state.time;
+        let fiber_env = FiberEnvironment {
+            extent: params.grid.extent(),
+            periodic,
+            obstacles: &params.obstacles,
+            fluid_density: params.fluid.density,
+        };
 
-        timers.time("fiber_forces", || {});
-        timers.time("coupling", || {});
+        timers.time("fiber_forces", || {
+            crate::fibers::forces::compute_forces(&mut state.fibers, &params.fibers, &fiber_env)
+        });
+        let exchanged = timers.time("coupling", || {
+            crate::coupling::couple(
+                &mut state.fibers,
+                &fl.vel,
+                &mut fl.force,
+                &geometry.masks,
+                &params.coupling,
+                periodic,
+                params.fluid.density,
+                params.fluid.viscosity,
+                dt,
+            )
+        });
+        diagnostics.coupling.accumulate(&exchanged);
         timers.time("body_forces", || {
             fluid::forces::apply_body_forces(
                 &mut fl.vel,
@@ -249,8 +287,25 @@ impl Simulation {
             )
         })?;
         check_finite(&fl.vel, params.blowup_speed, "pressure", step)?;
-        timers.time("fiber_integrate", || {});
-        timers.time("tracers", || {});
+        timers
+            .time("fiber_integrate", || {
+                crate::fibers::integrate::integrate(&mut state.fibers, &params.fibers, &fiber_env, time, dt)
+            })
+            .map_err(|detail| SimError::Diverged {
+                stage: "fiber_integrate",
+                step,
+                detail,
+            })?;
+        diagnostics.tracers_respawned += timers.time("tracers", || {
+            crate::tracers::advance(
+                &mut state.tracers,
+                &params.tracers,
+                &fl.vel,
+                &geometry.flags,
+                &geometry.bc,
+                dt,
+            )
+        });
         state.time += dt as f64;
         Ok(())
     }
@@ -284,6 +339,7 @@ impl Simulation {
         let diag = &mut self.diagnostics;
         diag.kinetic_energy = 0.5 * rho * cell_vol * ke;
         diag.momentum = mom;
+        diag.fiber_momentum = self.state.fibers.momentum();
         diag.cfl = (h * vel.max_abs() / d.dx) as f64;
         diag.max_divergence = fluid::project::max_divergence(vel, &self.geometry.flags);
     }

@@ -1,5 +1,321 @@
-//! Two-way drag coupling between fibers and fluid. (Interface placeholder; the fiber work fills it.)
+//! Two-way drag coupling between fibers and fluid (Genevaux, Habibi & Dischler 2003, made robust).
+//!
+//! At every fiber particle the fluid velocity `u(x)` is interpolated from the MAC faces with a
+//! [`Kernel`] and the drag `f = C·(u(x) − v)` acts on the particle; `C` is `c·I` for
+//! [`DragLaw::Constant`] or, for [`DragLaw::SlenderBody`], the anisotropic resistive-force tensor
+//! `ℓ_p (ξ∥ t tᵀ + ξ⊥ (I − t tᵀ))` with the Cox (1970) coefficients per unit length ([`drag_laws`]),
+//! `t` the local tangent and `ℓ_p` the particle's share of the fiber length.
+//!
+//! The impulse `J` the particle receives over the step goes to the fluid with the opposite sign as
+//! a force density `−J/(dt·ρ·dx³)`, spread onto the faces with exactly the interpolation weights
+//! (spreading is the adjoint of interpolation), so fluid and fiber impulses are equal and opposite
+//! to round-off. [`DragIntegration`]:
+//! - `Explicit` (the original): `J = dt·C·(u − v)`; stable only for `c·dt/m ≲ 1`.
+//! - `Exponential` (default): the exact solution of the two-body relaxation
+//!   `m dv/dt = C(u − v)`, `M dU/dt = −C(u − v)` over the step, with `M = ρdx³/Σw²` the fluid mass
+//!   the kernel couples to the particle (`Σw²` averaged over the three components): the relative
+//!   velocity decays as `exp(−c·(1/m + 1/M)·dt)` along each principal direction of `C`, and
+//!   `J = (w − w⁺)/(1/m + 1/M)`. It never overshoots on either side, for any `c·dt/m`. Pinned and
+//!   driven particles have `1/m = 0` (the drive absorbs the impulse).
+//!
+//! Step order: [`couple`] runs after the fiber forces and before the fluid's body-force stage; it
+//! only *accumulates* (impulses into the fiber scratch, force density into the fluid accumulator);
+//! both systems are then integrated, the fluid by its stages, the fibers by
+//! [`crate::fibers::integrate::integrate`].
+//!
+//! Determinism: particles are processed in parallel per fiber (read-only on the fluid), the
+//! spreading runs one velocity component per task, each in particle order, so the sums are
+//! bitwise the same for any thread count.
+
+// Index loops over the three components read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+pub mod drag_laws;
+
+use crate::fibers::{dot, norm, sub, FiberSet};
+use crate::grid::peskin_delta::peskin4_stencil;
+use crate::grid::{trilinear_stencil, FaceMasks, GridDims, MacVelocity};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// Interpolation/spreading kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Kernel {
+    /// Trilinear, 2³ faces per component (the original).
+    #[default]
+    Trilinear,
+    /// Peskin's 4-point immersed-boundary delta, 4³ faces per component.
+    Peskin4,
+}
+
+/// Drag law of a fiber.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub enum DragLaw {
+    /// Isotropic drag coefficient `c` (kg/s) per particle (the original).
+    Constant { c: f32 },
+    /// Anisotropic slender-body drag (Cox 1970) from the fiber's radius and length and the fluid's
+    /// dynamic viscosity μ = ρν.
+    #[default]
+    SlenderBody,
+}
+
+/// Which way momentum flows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum CouplingMode {
+    /// No coupling: fibers and fluid evolve independently.
+    Off,
+    /// The fluid drags the fibers; the fluid feels nothing.
+    OneWay,
+    /// Drag on the fibers and the equal and opposite force on the fluid.
+    #[default]
+    TwoWay,
+}
+
+/// Time integration of the drag over one step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum DragIntegration {
+    /// `J = dt·C·(u − v)` (the original); unstable for `c·dt/m ≳ 2`.
+    Explicit,
+    /// Exact exponential two-body relaxation; stable and monotone for any `c·dt/m`.
+    #[default]
+    Exponential,
+}
+
+/// Coupling parameters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct CouplingParams {}
+pub struct CouplingParams {
+    /// Default two-way.
+    pub mode: CouplingMode,
+    /// Default exponential.
+    pub integration: DragIntegration,
+}
+
+/// What one coupling stage exchanged (N·s). `fibers + fluid + walls = 0` to round-off.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CouplingStats {
+    /// Σ J over all fiber particles.
+    pub impulse_on_fibers: [f64; 3],
+    /// Impulse put into the fluid's force accumulator on faces the body-force stage updates.
+    pub impulse_on_fluid: [f64; 3],
+    /// Impulse that landed on fixed faces (walls, obstacles, inflow): taken by the walls.
+    pub impulse_on_walls: [f64; 3],
+}
+
+impl CouplingStats {
+    /// Add another substep's figures.
+    pub fn accumulate(&mut self, o: &CouplingStats) {
+        for a in 0..3 {
+            self.impulse_on_fibers[a] += o.impulse_on_fibers[a];
+            self.impulse_on_fluid[a] += o.impulse_on_fluid[a];
+            self.impulse_on_walls[a] += o.impulse_on_walls[a];
+        }
+    }
+}
+
+/// Call `f(face index, weight)` for each face in the stencil of component `axis` at `pos`.
+#[inline]
+pub fn for_each_weight(
+    kernel: Kernel,
+    dims: &GridDims,
+    axis: usize,
+    pos: [f32; 3],
+    periodic: [bool; 3],
+    mut f: impl FnMut(usize, f32),
+) {
+    match kernel {
+        Kernel::Trilinear => {
+            for (i, w) in trilinear_stencil(dims, axis, pos, periodic) {
+                f(i as usize, w);
+            }
+        }
+        Kernel::Peskin4 => {
+            for (i, w) in peskin4_stencil(dims, axis, pos, periodic) {
+                f(i as usize, w);
+            }
+        }
+    }
+}
+
+/// Interpolated velocity (m/s) at `pos` with `kernel`, and the mean over components of Σw².
+#[inline]
+pub fn interpolate(vel: &MacVelocity, kernel: Kernel, pos: [f32; 3], periodic: [bool; 3]) -> ([f32; 3], f32) {
+    let mut u = [0.0f32; 3];
+    let mut w2 = 0.0f32;
+    for (axis, ua) in u.iter_mut().enumerate() {
+        let field = &vel.c[axis];
+        for_each_weight(kernel, &vel.dims, axis, pos, periodic, |i, w| {
+            *ua += w * field[i];
+            w2 += w * w;
+        });
+    }
+    (u, w2 / 3.0)
+}
+
+/// Add `value·w` for each stencil weight onto `field`; returns Σ value·w over non-fixed faces and
+/// over fixed faces, in f64.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn spread(
+    field: &mut [f32],
+    fixed: &[u8],
+    kernel: Kernel,
+    dims: &GridDims,
+    axis: usize,
+    pos: [f32; 3],
+    periodic: [bool; 3],
+    value: f32,
+) -> (f64, f64) {
+    let (mut free, mut walls) = (0.0f64, 0.0f64);
+    for_each_weight(kernel, dims, axis, pos, periodic, |i, w| {
+        let add = w * value;
+        field[i] += add;
+        if fixed[i] == 0 {
+            free += add as f64;
+        } else {
+            walls += add as f64;
+        }
+    });
+    (free, walls)
+}
+
+/// Per-particle drag coefficients `(c∥, c⊥)` (kg/s) and unit tangent of fiber `f`, particle `p`.
+#[inline]
+fn particle_drag(fibers: &FiberSet, f: usize, p: usize, mu: f32, fiber_len: f32) -> (f32, f32, [f32; 3]) {
+    let r = fibers.fiber_range(f);
+    let mat = &fibers.materials[f];
+    let n = r.len();
+    if n == 1 {
+        let c = match mat.drag {
+            DragLaw::Constant { c } => c,
+            DragLaw::SlenderBody => drag_laws::stokes_sphere(mu, mat.radius),
+        };
+        return (c, c, [0.0; 3]);
+    }
+    let (a, b) = (
+        if p > r.start { p - 1 } else { p },
+        if p + 1 < r.end { p + 1 } else { p },
+    );
+    let d = sub(fibers.pos[b], fibers.pos[a]);
+    let l = norm(d);
+    let t = if l > 0.0 {
+        [d[0] / l, d[1] / l, d[2] / l]
+    } else {
+        [0.0; 3]
+    };
+    match mat.drag {
+        DragLaw::Constant { c } => (c, c, t),
+        DragLaw::SlenderBody => {
+            let left = if p > r.start { fibers.rest_length[p - 1] } else { 0.0 };
+            let share = 0.5 * (left + fibers.rest_length[p]);
+            let (xi_par, xi_perp) = drag_laws::cox1970(mu, mat.radius, fiber_len);
+            (xi_par * share, xi_perp * share, t)
+        }
+    }
+}
+
+/// The coupling stage: compute every particle's drag impulse over `dt` into
+/// `fibers.work.impulse` and add the opposite force density (m/s²) to `force` (two-way mode).
+/// `density` ρ (kg/m³) and `viscosity` ν (m²/s) are the fluid's; `fixed` faces are the ones the
+/// body-force stage will not update (their share is reported as taken by the walls).
+#[allow(clippy::too_many_arguments)]
+pub fn couple(
+    fibers: &mut FiberSet,
+    vel: &MacVelocity,
+    force: &mut MacVelocity,
+    masks: &FaceMasks,
+    params: &CouplingParams,
+    periodic: [bool; 3],
+    density: f32,
+    viscosity: f32,
+    dt: f32,
+) -> CouplingStats {
+    if fibers.work.impulse.len() != fibers.pos.len() {
+        fibers.prepare_work();
+    }
+    let mut stats = CouplingStats::default();
+    if params.mode == CouplingMode::Off || fibers.pos.is_empty() {
+        fibers.work.impulse.iter_mut().for_each(|j| *j = [0.0; 3]);
+        return stats;
+    }
+    let dims = vel.dims;
+    let cell_mass = density * dims.dx * dims.dx * dims.dx;
+    let two_way = params.mode == CouplingMode::TwoWay;
+    let mu = density * viscosity;
+    let mut impulse = std::mem::take(&mut fibers.work.impulse);
+    {
+        let fib = &*fibers;
+        let mut chunks = crate::fibers::split_by_offsets(&mut impulse, &fib.offsets);
+        chunks.par_iter_mut().enumerate().for_each(|(f, out)| {
+            let r = fib.fiber_range(f);
+            let kernel = fib.materials[f].kernel;
+            let len = fib.rest_fiber_length(f);
+            for (o, p) in out.iter_mut().zip(r) {
+                let (c_par, c_perp, t) = particle_drag(fib, f, p, mu, len);
+                let (u, w2) = interpolate(vel, kernel, fib.pos[p], periodic);
+                let v = fib.vel[p];
+                let w = sub(u, v);
+                let inv_m = if fib.work.constrained[p] {
+                    0.0
+                } else {
+                    1.0 / fib.mass[p]
+                };
+                let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };
+                let wt = dot(w, t);
+                let w_par = [wt * t[0], wt * t[1], wt * t[2]];
+                let w_perp = sub(w, w_par);
+                let s = inv_m + inv_big_m;
+                let (g_par, g_perp) = match params.integration {
+                    DragIntegration::Explicit => (c_par * dt, c_perp * dt),
+                    DragIntegration::Exponential if s > 0.0 => {
+                        (-(-c_par * s * dt).exp_m1() / s, -(-c_perp * s * dt).exp_m1() / s)
+                    }
+                    DragIntegration::Exponential => (c_par * dt, c_perp * dt),
+                };
+                *o = [
+                    g_par * w_par[0] + g_perp * w_perp[0],
+                    g_par * w_par[1] + g_perp * w_perp[1],
+                    g_par * w_par[2] + g_perp * w_perp[2],
+                ];
+            }
+        });
+    }
+    for j in &impulse {
+        for a in 0..3 {
+            stats.impulse_on_fibers[a] += j[a] as f64;
+        }
+    }
+    if two_way {
+        let fib = &*fibers;
+        let imp = &impulse;
+        let scale = -1.0 / (dt * cell_mass);
+        let sums: Vec<(f64, f64)> = force
+            .c
+            .par_iter_mut()
+            .enumerate()
+            .map(|(axis, field)| {
+                let fixed = &masks.fixed[axis];
+                let (mut free, mut walls) = (0.0f64, 0.0f64);
+                for f in 0..fib.fiber_count() {
+                    let kernel = fib.materials[f].kernel;
+                    for p in fib.fiber_range(f) {
+                        let value = imp[p][axis] * scale;
+                        if value == 0.0 {
+                            continue;
+                        }
+                        let (a, b) = spread(field, fixed, kernel, &dims, axis, fib.pos[p], periodic, value);
+                        free += a;
+                        walls += b;
+                    }
+                }
+                (free, walls)
+            })
+            .collect();
+        let k = (dt * cell_mass) as f64;
+        for (a, (free, walls)) in sums.into_iter().enumerate() {
+            stats.impulse_on_fluid[a] = free * k;
+            stats.impulse_on_walls[a] = walls * k;
+        }
+    }
+    fibers.work.impulse = impulse;
+    stats
+}

@@ -3,6 +3,7 @@
 pub mod flags;
 pub mod interp;
 pub mod mac;
+pub mod peskin_delta;
 
 pub use flags::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, InflowProfile, Obstacle};
 pub use interp::{sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8};

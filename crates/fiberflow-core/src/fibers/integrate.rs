@@ -1,0 +1,249 @@
+//! The `fiber_integrate` stage: advance positions and velocities of all fibers over `dt`, given
+//! the forces of [`super::forces::compute_forces`] and the drag impulses of
+//! [`crate::coupling::couple`].
+//!
+//! - [`FiberIntegrator::ImplicitEuler`]: one linearized backward-Euler step (Baraff & Witkin 1998,
+//!   eq. 6 with the position update `x⁺ = x + dt·v⁺`):
+//!   `(M + dt·C + dt²·H) v⁺ = M v + J + dt·f(x)`, where `H = −∂f/∂x` (spring Hessian
+//!   `k[d̂d̂ᵀ + max(0, 1 − L₀/l)(I − d̂d̂ᵀ)]`, i.e. the compressive geometric term dropped so H stays
+//!   positive semi-definite; the constant bending Hessian; the penalty `mκ n̂n̂ᵀ` in contact),
+//!   `C` the spring damping `γ d̂d̂ᵀ`, `J` the drag impulse. Pinned/driven particles are eliminated
+//!   symmetrically with their prescribed velocity `(x_target(t+dt) − x)/dt`. The matrix is SPD and
+//!   block-pentadiagonal; a banded Cholesky in f64 solves it in O(n) per fiber. Because `H` and `C`
+//!   have zero row sums, the step conserves the fiber's momentum exactly (up to the solve's round-off)
+//!   when no external force acts.
+//! - [`FiberIntegrator::SymplecticEuler`]: `v += J/m` once, then per substep `v += h·f/m`,
+//!   `x += h·v` with forces (damping included) re-evaluated at each substep.
+
+use super::banded::Banded;
+use super::forces::{fiber_forces_local, FiberEnvironment};
+use super::{elastic, norm, split_by_offsets, sub, Constraint, FiberIntegrator, FiberParams, FiberSet};
+use rayon::prelude::*;
+
+/// Advance every fiber by `dt` from time `time` (s). Errors name the fiber that failed.
+pub fn integrate(
+    fibers: &mut FiberSet,
+    params: &FiberParams,
+    env: &FiberEnvironment,
+    time: f64,
+    dt: f32,
+) -> Result<(), String> {
+    if fibers.pos.is_empty() {
+        return Ok(());
+    }
+    if fibers.work.force.len() != fibers.pos.len() {
+        fibers.prepare_work();
+    }
+    let mut pos = std::mem::take(&mut fibers.pos);
+    let mut vel = std::mem::take(&mut fibers.vel);
+    let result = {
+        let fib = &*fibers;
+        let mut ps = split_by_offsets(&mut pos, &fib.offsets);
+        let mut vs = split_by_offsets(&mut vel, &fib.offsets);
+        let errors: Vec<Option<String>> = ps
+            .par_iter_mut()
+            .zip(vs.par_iter_mut())
+            .enumerate()
+            .map_init(Scratch::default, |scratch, (f, (x, v))| {
+                let r = fib.fiber_range(f);
+                let lo = fib.constraints.partition_point(|c| c.particle < r.start);
+                let hi = fib.constraints.partition_point(|c| c.particle < r.end);
+                let cons = &fib.constraints[lo..hi];
+                match params.integrator {
+                    FiberIntegrator::ImplicitEuler => implicit_euler(fib, f, x, v, cons, params, time, dt, scratch),
+                    FiberIntegrator::SymplecticEuler { substeps } => {
+                        symplectic_euler(fib, f, x, v, cons, params, env, time, dt, substeps.max(1), scratch);
+                        None
+                    }
+                }
+            })
+            .collect();
+        errors.into_iter().flatten().next()
+    };
+    fibers.pos = pos;
+    fibers.vel = vel;
+    match result {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+#[derive(Default)]
+struct Scratch {
+    m: Banded,
+    rhs: Vec<f64>,
+    force: Vec<[f32; 3]>,
+    contact: Vec<[f32; 3]>,
+}
+
+#[inline]
+fn outer(d: [f64; 3], s: f64) -> [[f64; 3]; 3] {
+    let mut m = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[i][j] = s * d[i] * d[j];
+        }
+    }
+    m
+}
+
+#[allow(clippy::too_many_arguments)]
+fn implicit_euler(
+    fib: &FiberSet,
+    f: usize,
+    x: &mut [[f32; 3]],
+    v: &mut [[f32; 3]],
+    cons: &[Constraint],
+    params: &FiberParams,
+    time: f64,
+    dt: f32,
+    s: &mut Scratch,
+) -> Option<String> {
+    let r = fib.fiber_range(f);
+    let n = r.len();
+    let mat = &fib.materials[f];
+    let mass = &fib.mass[r.clone()];
+    let rest = &fib.rest_length[r.clone()];
+    let force = &fib.work.force[r.clone()];
+    let imp = &fib.work.impulse[r.clone()];
+    let contact = &fib.work.contact[r.clone()];
+    let h = dt as f64;
+    s.m.reset(3 * n);
+    s.rhs.clear();
+    s.rhs.resize(3 * n, 0.0);
+    for i in 0..n {
+        let m = mass[i] as f64;
+        for a in 0..3 {
+            s.m.add_lower(3 * i + a, 3 * i + a, m);
+            s.rhs[3 * i + a] = m * v[i][a] as f64 + imp[i][a] as f64 + h * force[i][a] as f64;
+        }
+        let c = contact[i];
+        let cl = norm(c);
+        if cl > 0.0 && params.penalty_stiffness > 0.0 {
+            let nh = [(c[0] / cl) as f64, (c[1] / cl) as f64, (c[2] / cl) as f64];
+            s.m.add_block(i, i, &outer(nh, h * h * m * params.penalty_stiffness as f64));
+        }
+    }
+    let gamma = mat.stretch_damping as f64;
+    for seg in 0..n.saturating_sub(1) {
+        let d = sub(x[seg + 1], x[seg]);
+        let l = norm(d) as f64;
+        if l <= 0.0 {
+            continue;
+        }
+        let dh = [d[0] as f64 / l, d[1] as f64 / l, d[2] as f64 / l];
+        let k = mat.spring_constant(rest[seg]) as f64;
+        let geo = (1.0 - rest[seg] as f64 / l).max(0.0);
+        let mut b = outer(dh, h * h * k * (1.0 - geo) + h * gamma);
+        for (a, row) in b.iter_mut().enumerate() {
+            row[a] += h * h * k * geo;
+        }
+        let neg = b.map(|row| row.map(|e| -e));
+        s.m.add_block(seg, seg, &b);
+        s.m.add_block(seg + 1, seg + 1, &b);
+        s.m.add_block(seg + 1, seg, &neg);
+    }
+    if mat.bending_stiffness > 0.0 {
+        const CO: [f64; 3] = [1.0, -2.0, 1.0];
+        for i in 1..n.saturating_sub(1) {
+            let kb = h * h * elastic::bending_coefficient(mat, rest, i) as f64;
+            for p in 0..3 {
+                for q in 0..=p {
+                    let e = kb * CO[p] * CO[q];
+                    for a in 0..3 {
+                        s.m.add_lower(3 * (i - 1 + p) + a, 3 * (i - 1 + q) + a, e);
+                    }
+                }
+            }
+        }
+    }
+    // Prescribed particles: known velocity, eliminated symmetrically.
+    let t1 = time + dt as f64;
+    let mut targets: Vec<(usize, [f32; 3])> = Vec::with_capacity(cons.len());
+    for c in cons {
+        let i = c.particle - r.start;
+        let tgt = c.drive.position(c.anchor, t1);
+        for a in 0..3 {
+            let vk = (tgt[a] as f64 - x[i][a] as f64) / h;
+            s.m.eliminate(3 * i + a, vk, &mut s.rhs);
+        }
+        targets.push((i, tgt));
+    }
+    if !s.m.factor() {
+        return Some(format!(
+            "fiber {f}: implicit system is not positive definite (NaN in positions?)"
+        ));
+    }
+    s.m.solve(&mut s.rhs);
+    for i in 0..n {
+        for a in 0..3 {
+            let vn = s.rhs[3 * i + a] as f32;
+            v[i][a] = vn;
+            x[i][a] += dt * vn;
+        }
+    }
+    for (i, tgt) in targets {
+        x[i] = tgt;
+    }
+    if x.iter().chain(v.iter()).flatten().any(|e| !e.is_finite()) {
+        return Some(format!("fiber {f}: position or velocity became NaN/Inf"));
+    }
+    None
+}
+
+#[allow(clippy::too_many_arguments)]
+fn symplectic_euler(
+    fib: &FiberSet,
+    f: usize,
+    x: &mut [[f32; 3]],
+    v: &mut [[f32; 3]],
+    cons: &[Constraint],
+    params: &FiberParams,
+    env: &FiberEnvironment,
+    time: f64,
+    dt: f32,
+    substeps: u32,
+    s: &mut Scratch,
+) {
+    let r = fib.fiber_range(f);
+    let n = r.len();
+    let mat = &fib.materials[f];
+    let mass = &fib.mass[r.clone()];
+    let constrained = &fib.work.constrained[r.clone()];
+    let imp = &fib.work.impulse[r.clone()];
+    let h = dt / substeps as f32;
+    for i in 0..n {
+        if !constrained[i] {
+            for a in 0..3 {
+                v[i][a] += imp[i][a] / mass[i];
+            }
+        }
+    }
+    s.force.clear();
+    s.force.extend_from_slice(&fib.work.force[r.clone()]);
+    s.contact.resize(n, [0.0; 3]);
+    for sub_i in 0..substeps {
+        if sub_i > 0 {
+            fiber_forces_local(fib, f, x, params, env, &mut s.force, &mut s.contact);
+        }
+        elastic::add_damping_forces(x, v, mat, &mut s.force);
+        for i in 0..n {
+            if constrained[i] {
+                continue;
+            }
+            for a in 0..3 {
+                v[i][a] += h * s.force[i][a] / mass[i];
+                x[i][a] += h * v[i][a];
+            }
+        }
+        let t1 = time + ((sub_i + 1) as f64) * h as f64;
+        for c in cons {
+            let i = c.particle - r.start;
+            let tgt = c.drive.position(c.anchor, t1);
+            for a in 0..3 {
+                v[i][a] = (tgt[a] - x[i][a]) / h;
+            }
+            x[i] = tgt;
+        }
+    }
+}

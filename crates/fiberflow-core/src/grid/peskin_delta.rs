@@ -1,0 +1,107 @@
+//! Peskin's 4-point immersed-boundary delta function (Peskin 2002, *Acta Numerica* 11, eq. 6.27),
+//! as an interpolation stencil on the MAC faces and, with the same weights, its adjoint (spreading).
+//!
+//! In grid units `r`, `φ(r) = (3 − 2|r| + √(1 + 4|r| − 4r²))/8` for `|r| ≤ 1`,
+//! `φ(r) = (5 − 2|r| − √(−7 + 12|r| − 4r²))/8` for `1 ≤ |r| ≤ 2`, and 0 beyond. It satisfies
+//! `Σ φ(r − j) = 1` and `Σ (r − j)·φ(r − j) = 0` (exact for linear fields in the interior) and
+//! `Σ φ² = 3/8` independently of the offset, which spreads a point force smoothly over 4³ faces.
+//!
+//! Grid coordinates follow [`super::interp`]: along the face normal `x/dx`, across it `x/dx − ½`.
+//! On a periodic axis indices wrap (the duplicate face `n` is folded onto face 0); off a periodic
+//! axis they are clamped to the stored range, which folds the weights of nodes beyond the wall
+//! onto the boundary layer, so the weights still sum to 1 and spreading stays the exact transpose
+//! of interpolation.
+
+use super::mac::GridDims;
+
+/// 64 `(flat face index, weight)` pairs of one component; weights are ≥ 0 and sum to 1.
+pub type Stencil64 = [(u32, f32); 64];
+
+/// The 1D Peskin 4-point weight at offset `r` (grid units).
+#[inline]
+pub fn phi4(r: f32) -> f32 {
+    let a = r.abs();
+    if a <= 1.0 {
+        (3.0 - 2.0 * a + (1.0 + 4.0 * a - 4.0 * a * a).max(0.0).sqrt()) * 0.125
+    } else if a <= 2.0 {
+        (5.0 - 2.0 * a - (-7.0 + 12.0 * a - 4.0 * a * a).max(0.0).sqrt()) * 0.125
+    } else {
+        0.0
+    }
+}
+
+/// Indices and weights of the 4 nodes along one axis for grid coordinate `g`.
+#[inline]
+fn axis_nodes(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> ([usize; 4], [f32; 4]) {
+    let g = if g.is_finite() { g } else { 0.0 };
+    let base = g.floor();
+    let t = g - base;
+    let b = base as i64;
+    // Nodes b−1, b, b+1, b+2 at offsets t+1, t, t−1, t−2. The even/odd identity
+    // Σ_even φ = Σ_odd φ = ½ (Peskin 2002, eq. 6.20) gives w0 and w3 from w1 and w2, so Σw = 1
+    // holds to round-off.
+    let w1 = phi4(t);
+    let w2 = phi4(t - 1.0);
+    let w = [(0.5 - w2).max(0.0), w1, w2, (0.5 - w1).max(0.0)];
+    let mut idx = [0usize; 4];
+    for (q, id) in idx.iter_mut().enumerate() {
+        let i = b - 1 + q as i64;
+        *id = if periodic {
+            i.rem_euclid(n_cells as i64) as usize
+        } else {
+            i.clamp(0, n_faces as i64 - 1) as usize
+        };
+    }
+    (idx, w)
+}
+
+/// The Peskin 4-point stencil of face component `axis` at world position `pos` (m).
+#[inline]
+pub fn peskin4_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> Stencil64 {
+    let s = dims.face_shape(axis);
+    let inv = 1.0 / dims.dx;
+    let mut ix = [[0usize; 4]; 3];
+    let mut wx = [[0f32; 4]; 3];
+    for b in 0..3 {
+        let g = if b == axis { pos[b] * inv } else { pos[b] * inv - 0.5 };
+        let (i, w) = axis_nodes(g, s[b], dims.n[b], periodic[b]);
+        ix[b] = i;
+        wx[b] = w;
+    }
+    let (sx, sxy) = (s[0], s[0] * s[1]);
+    let mut out = [(0u32, 0.0f32); 64];
+    let mut q = 0;
+    for c in 0..4 {
+        for b in 0..4 {
+            let wbc = wx[1][b] * wx[2][c];
+            let row = sx * ix[1][b] + sxy * ix[2][c];
+            for a in 0..4 {
+                out[q] = ((ix[0][a] + row) as u32, wx[0][a] * wbc);
+                q += 1;
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_sum_to_one_and_have_zero_first_moment() {
+        for &t in &[0.0f32, 0.1, 0.25, 0.5, 0.73, 0.999] {
+            let w = [phi4(t + 1.0), phi4(t), phi4(t - 1.0), phi4(t - 2.0)];
+            let sum: f32 = w.iter().sum();
+            let m1: f32 = w.iter().enumerate().map(|(q, w)| (t + 1.0 - q as f32) * w).sum();
+            let m2: f32 = w.iter().map(|w| w * w).sum();
+            assert!((sum - 1.0).abs() < 1e-6, "t={t}: Σφ = {sum}");
+            assert!(m1.abs() < 1e-6, "t={t}: Σrφ = {m1}");
+            assert!((m2 - 0.375).abs() < 1e-6, "t={t}: Σφ² = {m2}");
+            let (_, aw) = axis_nodes(7.0 + t, 20, 19, false);
+            for q in 0..4 {
+                assert!((aw[q] - w[q]).abs() < 1e-6, "t={t} node {q}: {} vs {}", aw[q], w[q]);
+            }
+        }
+    }
+}
