@@ -247,3 +247,16 @@ fn symplectic_euler(
         }
     }
 }
+
+/// Fibers alone (no fluid): the `fiber_forces` stage, zero drag, then [`integrate`]. For fiber-only
+/// runs and tests; [`crate::Simulation::step`] calls the stages one by one instead.
+pub fn step_uncoupled(
+    fibers: &mut FiberSet,
+    params: &FiberParams,
+    env: &FiberEnvironment,
+    time: f64,
+    dt: f32,
+) -> Result<(), String> {
+    super::forces::compute_forces(fibers, params, env);
+    integrate(fibers, params, env, time, dt)
+}
