@@ -1,2 +1,92 @@
-//! Fluid benchmark (placeholder until the bench lands).
-fn main() {}
+//! Full fluid step benchmark: the smoke-plume scene (inflow source at the bottom, outflow at the
+//! top, a sphere obstacle, body force) at 32³, 64³ and 128³. Prints median ms per step and per
+//! stage, MGPCG iterations and ms per iteration, bytes per cell, the ratio of one MGPCG iteration to
+//! the memory-bandwidth floor, and the relaxation solver's iterations at the same tolerance.
+//!
+//! Run: `cargo bench -p fiberflow-core --bench fluid` (optionally `-- 32 64` to pick sizes).
+use fiberflow_core::fluid::PressureSolver;
+use fiberflow_core::scenes::{smoke_plume, smoke_plume_dt};
+use fiberflow_core::Simulation;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn main() {
+    let sizes: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let sizes = if sizes.is_empty() { vec![32, 64, 128] } else { sizes };
+    // Floor: ≈120 bytes moved per cell per MGPCG iteration at ≈11 GB/s sustained.
+    const BYTES_PER_ITER: f64 = 120.0;
+    const BANDWIDTH: f64 = 11e9;
+    println!("threads: {}", rayon::current_num_threads());
+    for n in sizes {
+        let mut sim = Simulation::new(smoke_plume(n)).unwrap();
+        let dt = smoke_plume_dt(n);
+        let warm = if n >= 128 { 5 } else { 10 };
+        let measured = if n >= 128 { 7 } else { 21 };
+        for _ in 0..warm {
+            sim.step(dt).unwrap();
+        }
+        let mut total = Vec::new();
+        let mut stages: Vec<(&'static str, Vec<f64>)> = Vec::new();
+        let mut iters = Vec::new();
+        let mut ms_per_iter = Vec::new();
+        for _ in 0..measured {
+            let t0 = std::time::Instant::now();
+            let d = sim.step(dt).unwrap().clone();
+            total.push(t0.elapsed().as_secs_f64() * 1e3);
+            for (name, s) in &sim.timers.last {
+                match stages.iter_mut().find(|(n, _)| n == name) {
+                    Some(e) => e.1.push(s * 1e3),
+                    None => stages.push((name, vec![s * 1e3])),
+                }
+            }
+            iters.push(d.pressure.iterations as f64);
+            if d.pressure.iterations > 0 {
+                ms_per_iter.push(sim.timers.get("pressure") * 1e3 / d.pressure.iterations as f64);
+            }
+        }
+        let cells = (n * n * n) as f64;
+        println!("\n== smoke plume {n}³ ({} cells), dt = {dt:.4} s ==", n * n * n);
+        println!("full step           median {:>9.2} ms", median(total));
+        for (name, v) in stages {
+            println!("  {name:<17} median {:>9.3} ms", median(v));
+        }
+        let mpi = if ms_per_iter.is_empty() {
+            f64::NAN
+        } else {
+            median(ms_per_iter)
+        };
+        let floor_ms = BYTES_PER_ITER * cells / BANDWIDTH * 1e3;
+        println!(
+            "MGPCG iterations    median {:>9.1} (tol {:.0e}, warm start)",
+            median(iters),
+            sim.params.fluid.pressure.tolerance
+        );
+        println!(
+            "MGPCG ms/iteration  median {:>9.3} ms  (floor {floor_ms:.2} ms, ratio {:.2})",
+            mpi,
+            mpi / floor_ms
+        );
+        println!("fluid bytes/cell           {:>9.1}", sim.fluid_bytes() as f64 / cells);
+        // The original method at the same tolerance, from the same state (capped).
+        let mut relax = Simulation::new(smoke_plume(n)).unwrap();
+        relax.state = sim.state.clone();
+        relax.params.fluid.pressure.solver = PressureSolver::Relaxation;
+        relax.params.fluid.pressure.max_iterations = if n >= 128 { 100 } else { 500 };
+        let t0 = std::time::Instant::now();
+        let d = relax.step(dt).unwrap().clone();
+        println!(
+            "relaxation (SOR)    {:>6} iterations to {:.1e}{} ({:.0} ms)",
+            d.pressure.iterations,
+            d.pressure.residual,
+            if d.pressure.converged {
+                ""
+            } else {
+                " — hit the cap, not converged"
+            },
+            t0.elapsed().as_secs_f64() * 1e3
+        );
+    }
+}

@@ -15,6 +15,7 @@ pub mod error;
 pub mod fibers;
 pub mod fluid;
 pub mod grid;
+pub mod scenes;
 pub mod sim;
 pub mod timing;
 pub mod tracers;

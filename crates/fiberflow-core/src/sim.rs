@@ -52,7 +52,7 @@ impl SimParams {
         if !(g.dx > 0.0 && g.dx.is_finite()) {
             return invalid(format!("grid.dx must be > 0 (got {})", g.dx));
         }
-        if g.n.iter().any(|&n| n == 0) {
+        if g.n.contains(&0) {
             return invalid(format!(
                 "grid.resolution must be ≥ 1 cell on every axis (got {:?})",
                 g.n

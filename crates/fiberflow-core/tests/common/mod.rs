@@ -1,0 +1,23 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+use fiberflow_core::grid::{Boundary, DomainBoundaries, Face};
+
+/// All faces periodic.
+pub fn periodic_all() -> DomainBoundaries {
+    let mut bc = DomainBoundaries::closed();
+    for f in Face::ALL {
+        bc.set(f, Boundary::Periodic);
+    }
+    bc
+}
+
+/// Read a two-column CSV (skipping `#` comments and a header), returning the numeric rows.
+pub fn read_csv(text: &str) -> Vec<Vec<f64>> {
+    text.lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .filter_map(|l| {
+            let v: Result<Vec<f64>, _> = l.split(',').map(|x| x.trim().parse::<f64>()).collect();
+            v.ok()
+        })
+        .collect()
+}
