@@ -1,0 +1,99 @@
+//! Preconditioned conjugate gradient on the pressure Poisson system (Hestenes & Stiefel 1952;
+//! Saad, *Iterative Methods for Sparse Linear Systems*, Alg. 9.1), with the preconditioner a
+//! parameter: Jacobi (`1/diag`, the `Pcg` solver) or one multigrid V-cycle ([`super::mgpcg`]).
+//!
+//! Vectors are f32, every inner product is accumulated in f64 over fixed chunks. When the
+//! recursively updated residual reaches the tolerance the true residual `b − A x` is recomputed;
+//! if f32 round-off has let the two drift apart the iteration restarts from the true residual,
+//! so the reported residual is always the true one. On a closed domain the right-hand side has
+//! been projected onto the range of `A`; the preconditioned residual is projected too, so the
+//! iterates never accumulate a null-space component.
+
+use super::poisson::{cg_update, dot, xpby, Level, NullSpace};
+use super::SolveStats;
+
+/// The vectors PCG needs, all of the fine level's length.
+pub(crate) struct CgVectors<'a> {
+    pub b: &'a [f32],
+    pub r: &'a mut [f32],
+    pub d: &'a mut [f32],
+    pub q: &'a mut [f32],
+    pub z: &'a mut [f32],
+}
+
+/// Solve `A x = b` from the warm start `x` to `‖b − A x‖ ≤ tol·‖b‖` (`bnorm = ‖b‖ > 0`).
+/// `precond(r, z, scratch)` writes `z ≈ A⁻¹ r` (a fixed SPD linear map) and may use `scratch`;
+/// it returns nothing, `z·r` is computed here.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn solve(
+    level: &Level,
+    null: &NullSpace,
+    x: &mut [f32],
+    v: CgVectors<'_>,
+    bnorm: f64,
+    tol: f64,
+    max_iterations: usize,
+    mut precond: impl FnMut(&[f32], &mut [f32], &mut [f32]),
+) -> SolveStats {
+    let CgVectors { b, r, d, q, z } = v;
+    let target = tol * bnorm;
+    let mut rr = level.residual(x, b, r);
+    let mut iterations = 0usize;
+    if rr.sqrt() <= target {
+        return SolveStats {
+            iterations,
+            residual: rr.sqrt() / bnorm,
+            converged: true,
+        };
+    }
+    // (Re)start: d = z = M⁻¹ r.
+    let mut restart = true;
+    let mut rz = 0.0f64;
+    let mut rr_is_true = true;
+    loop {
+        if restart {
+            precond(r, z, q);
+            null.remove_mean(level, z);
+            rz = dot(z, r);
+            d.copy_from_slice(z);
+            restart = false;
+        }
+        if iterations >= max_iterations {
+            break;
+        }
+        let dq = level.apply_dot(d, q);
+        if !(dq > 0.0) || !rz.is_finite() {
+            // Breakdown (d in the null space or lost to round-off): nothing more to gain.
+            break;
+        }
+        let alpha = rz / dq;
+        rr = cg_update(x, r, d, q, alpha);
+        rr_is_true = false;
+        iterations += 1;
+        if rr.sqrt() <= target {
+            // Confirm with the true residual.
+            rr = level.residual(x, b, r);
+            rr_is_true = true;
+            if rr.sqrt() <= target || iterations >= max_iterations {
+                break;
+            }
+            restart = true;
+            continue;
+        }
+        precond(r, z, q);
+        null.remove_mean(level, z);
+        let rz_new = dot(z, r);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        xpby(d, z, beta);
+    }
+    if !rr_is_true {
+        rr = level.residual(x, b, r);
+    }
+    let res = rr.sqrt() / bnorm;
+    SolveStats {
+        iterations,
+        residual: res,
+        converged: rr.sqrt() <= target,
+    }
+}

@@ -1,0 +1,616 @@
+//! The matrix-free pressure Poisson operator on one grid level, and the deterministic vector
+//! kernels the solvers share.
+//!
+//! Finite-volume form: for a fluid cell `c`,
+//! `(A x)_c = Σ_axes c_a · Σ_{open faces of c along a} (x_c − x_nbr)`,
+//! where a face is *open* when its normal velocity is not prescribed. The neighbour across an
+//! open face is a fluid cell (wrapping on periodic axes) or, on an outflow domain face, a ghost
+//! with `x = 0` (Dirichlet). Fixed faces (walls, inflow, obstacles) drop out (Neumann).
+//! On the fine grid `c_a = 1` and `A p = −(ρ dx/dt)·Σ_faces u*·n` is the projection's equation.
+//! A coarse multigrid level with spacing `h_a` fine cells along axis `a` uses
+//! `c_a = (h_0 h_1 h_2)/h_a²` (cell volume over face distance squared), so that the
+//! volume-weighted restriction `R = Pᵀ` gives a consistent coarse problem.
+//!
+//! Each cell stores one byte: bit `2·axis + side` is set when that face is open, bit 6 when the
+//! cell is fluid. The operator is SPD on each fluid component that touches an outflow face and
+//! semi-definite (constants in its null space) on a component that does not.
+//!
+//! Reductions are summed per fixed chunk (z-slab or [`CHUNK`] entries) in f64 and the partial
+//! sums added in order, so every result is bitwise the same for any rayon thread count.
+
+use crate::grid::{CellFlags, DomainBoundaries, FaceMasks};
+use rayon::prelude::*;
+
+/// Bit 6 of a cell byte: the cell is fluid.
+pub(crate) const FLUID: u8 = 1 << 6;
+/// The six open-face bits.
+pub(crate) const FACES: u8 = 63;
+/// Entries per chunk of the deterministic flat reductions.
+pub(crate) const CHUNK: usize = 16384;
+
+/// Bit of the face on `side` (0 = low, 1 = high) of a cell along `axis`.
+#[inline]
+pub(crate) fn bit(axis: usize, side: usize) -> u8 {
+    1 << (2 * axis + side)
+}
+
+/// One grid level: its shape, boundary kinds and per-cell face byte.
+#[derive(Debug, Clone)]
+pub(crate) struct Level {
+    pub n: [usize; 3],
+    pub periodic: [bool; 3],
+    /// Domain side `(axis, side)` is an outflow face (Dirichlet ghost 0).
+    pub dirichlet: [[bool; 2]; 3],
+    /// Operator weight per axis (`c_a` in the module docs).
+    pub c: [f32; 3],
+    /// `1/diag` for every combination of the six open-face bits (0 where the diagonal is 0).
+    pub inv_diag: [f32; 64],
+    pub mask: Vec<u8>,
+    /// A row of zeros standing in for a missing neighbour row.
+    zeros: Vec<f32>,
+}
+
+/// Raw pointer shared between the threads of a red–black sweep (each colour pass writes only
+/// cells of its colour and reads only the other colour, so no element is raced on).
+#[derive(Clone, Copy)]
+struct SharedMut(*mut f32);
+unsafe impl Send for SharedMut {}
+unsafe impl Sync for SharedMut {}
+
+impl Level {
+    /// The fine level of a grid, from its solid flags, fixed-face masks and boundaries.
+    pub fn fine(flags: &CellFlags, masks: &FaceMasks, bc: &DomainBoundaries) -> Self {
+        let d = flags.dims;
+        let n = d.n;
+        let periodic = bc.periodic_axes();
+        let mut dirichlet = [[false; 2]; 3];
+        for (axis, dir) in dirichlet.iter_mut().enumerate() {
+            for (side, v) in dir.iter_mut().enumerate() {
+                *v = matches!(bc.faces[2 * axis + side], crate::grid::Boundary::Outflow);
+            }
+        }
+        let slab = n[0] * n[1];
+        let mut mask = vec![0u8; d.cells()];
+        mask.par_chunks_mut(slab).enumerate().for_each(|(k, out)| {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    if flags.is_solid(i, j, k) {
+                        continue;
+                    }
+                    let idx = [i, j, k];
+                    let mut m = FLUID;
+                    for axis in 0..3 {
+                        for side in 0..2 {
+                            let mut f = idx;
+                            f[axis] += side;
+                            if masks.fixed[axis][d.face(axis, f[0], f[1], f[2])] != 0 {
+                                continue;
+                            }
+                            // Neighbour across the face: a cell (wrapped on a periodic axis) or,
+                            // off the domain on an open face, the Dirichlet ghost.
+                            let mut nb = idx;
+                            let inside = if side == 0 {
+                                if idx[axis] > 0 {
+                                    nb[axis] -= 1;
+                                    true
+                                } else if periodic[axis] {
+                                    nb[axis] = n[axis] - 1;
+                                    true
+                                } else {
+                                    false
+                                }
+                            } else if idx[axis] + 1 < n[axis] {
+                                nb[axis] += 1;
+                                true
+                            } else if periodic[axis] {
+                                nb[axis] = 0;
+                                true
+                            } else {
+                                false
+                            };
+                            if inside && flags.is_solid(nb[0], nb[1], nb[2]) {
+                                continue;
+                            }
+                            m |= bit(axis, side);
+                        }
+                    }
+                    out[i + n[0] * j] = m;
+                }
+            }
+        });
+        Self::with_mask(n, periodic, dirichlet, [1.0; 3], mask)
+    }
+
+    fn with_mask(n: [usize; 3], periodic: [bool; 3], dirichlet: [[bool; 2]; 3], c: [f32; 3], mask: Vec<u8>) -> Self {
+        let mut inv_diag = [0.0f32; 64];
+        for (m, v) in inv_diag.iter_mut().enumerate() {
+            let m = m as u8;
+            let mut diag = 0.0f32;
+            for axis in 0..3 {
+                for side in 0..2 {
+                    if m & bit(axis, side) != 0 {
+                        diag += c[axis];
+                    }
+                }
+            }
+            *v = if diag > 0.0 { 1.0 / diag } else { 0.0 };
+        }
+        Self {
+            n,
+            periodic,
+            dirichlet,
+            c,
+            inv_diag,
+            mask,
+            zeros: vec![0.0; n[0]],
+        }
+    }
+
+    #[inline]
+    pub fn cells(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+    #[inline]
+    pub fn slab(&self) -> usize {
+        self.n[0] * self.n[1]
+    }
+    /// Heap bytes held.
+    pub fn bytes(&self) -> usize {
+        self.mask.len() + 4 * self.zeros.len()
+    }
+
+    /// Start indices of the neighbour rows `(j−1, j+1, k−1, k+1)` of row `(j, k)`: `None` off a
+    /// non-periodic domain side (the open-face bit then means a zero Dirichlet ghost).
+    #[inline]
+    fn nbr_rows(&self, j: usize, k: usize) -> [Option<usize>; 4] {
+        let [n0, n1, n2] = self.n;
+        let row = |j: usize, k: usize| Some(n0 * (j + n1 * k));
+        let jm = if j > 0 {
+            row(j - 1, k)
+        } else if self.periodic[1] {
+            row(n1 - 1, k)
+        } else {
+            None
+        };
+        let jp = if j + 1 < n1 {
+            row(j + 1, k)
+        } else if self.periodic[1] {
+            row(0, k)
+        } else {
+            None
+        };
+        let km = if k > 0 {
+            row(j, k - 1)
+        } else if self.periodic[2] {
+            row(j, n2 - 1)
+        } else {
+            None
+        };
+        let kp = if k + 1 < n2 {
+            row(j, k + 1)
+        } else if self.periodic[2] {
+            row(j, 0)
+        } else {
+            None
+        };
+        [jm, jp, km, kp]
+    }
+
+    #[inline]
+    fn row_slices<'a>(&'a self, x: &'a [f32], j: usize, k: usize) -> [&'a [f32]; 4] {
+        let n0 = self.n[0];
+        self.nbr_rows(j, k)
+            .map(|o| o.map_or(&self.zeros[..], |b| &x[b..b + n0]))
+    }
+
+    /// Calls `f(i, m, (A x)_i)` for every cell of row `(j, k)`.
+    #[inline(always)]
+    fn for_row_ax(&self, x: &[f32], j: usize, k: usize, mut f: impl FnMut(usize, u8, f32)) {
+        let n0 = self.n[0];
+        let base = n0 * (j + self.n[1] * k);
+        let row = &x[base..base + n0];
+        let mrow = &self.mask[base..base + n0];
+        let [ym, yp, zm, zp] = self.row_slices(x, j, k);
+        let c = self.c;
+        let px = self.periodic[0];
+        let term = |m: u8, b: u8, xc: f32, v: f32| if m & b != 0 { xc - v } else { 0.0 };
+        let cell = |i: usize, xl: f32, xr: f32| {
+            let m = mrow[i];
+            let xc = row[i];
+            c[0] * (term(m, 1, xc, xl) + term(m, 2, xc, xr))
+                + c[1] * (term(m, 4, xc, ym[i]) + term(m, 8, xc, yp[i]))
+                + c[2] * (term(m, 16, xc, zm[i]) + term(m, 32, xc, zp[i]))
+        };
+        let edge_l = |i: usize| {
+            if i > 0 {
+                row[i - 1]
+            } else if px {
+                row[n0 - 1]
+            } else {
+                0.0
+            }
+        };
+        let edge_r = |i: usize| {
+            if i + 1 < n0 {
+                row[i + 1]
+            } else if px {
+                row[0]
+            } else {
+                0.0
+            }
+        };
+        if n0 <= 2 {
+            for i in 0..n0 {
+                f(i, mrow[i], cell(i, edge_l(i), edge_r(i)));
+            }
+            return;
+        }
+        f(0, mrow[0], cell(0, edge_l(0), row[1]));
+        for i in 1..n0 - 1 {
+            f(i, mrow[i], cell(i, row[i - 1], row[i + 1]));
+        }
+        let l = n0 - 1;
+        f(l, mrow[l], cell(l, row[l - 1], edge_r(l)));
+    }
+
+    /// `out = A x`.
+    pub fn apply(&self, x: &[f32], out: &mut [f32]) {
+        let (n0, n1) = (self.n[0], self.n[1]);
+        out.par_chunks_mut(self.slab()).enumerate().for_each(|(k, o)| {
+            for j in 0..n1 {
+                let ob = &mut o[n0 * j..n0 * (j + 1)];
+                self.for_row_ax(x, j, k, |i, _, ax| ob[i] = ax);
+            }
+        });
+    }
+
+    /// `out = A x` and returns `x·out` (deterministic).
+    pub fn apply_dot(&self, x: &[f32], out: &mut [f32]) -> f64 {
+        let (n0, n1) = (self.n[0], self.n[1]);
+        let partial: Vec<f64> = out
+            .par_chunks_mut(self.slab())
+            .enumerate()
+            .map(|(k, o)| {
+                let mut s = 0.0f64;
+                for j in 0..n1 {
+                    let base = n0 * (j + n1 * k);
+                    let ob = &mut o[n0 * j..n0 * (j + 1)];
+                    let mut sr = 0.0f32;
+                    self.for_row_ax(x, j, k, |i, _, ax| {
+                        ob[i] = ax;
+                        sr += ax * x[base + i];
+                    });
+                    s += sr as f64;
+                }
+                s
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
+    /// `out = b − A x`; returns `‖out‖²` (deterministic).
+    pub fn residual(&self, x: &[f32], b: &[f32], out: &mut [f32]) -> f64 {
+        let (n0, n1) = (self.n[0], self.n[1]);
+        let partial: Vec<f64> = out
+            .par_chunks_mut(self.slab())
+            .enumerate()
+            .map(|(k, o)| {
+                let mut s = 0.0f64;
+                for j in 0..n1 {
+                    let base = n0 * (j + n1 * k);
+                    let ob = &mut o[n0 * j..n0 * (j + 1)];
+                    let br = &b[base..base + n0];
+                    let mut sr = 0.0f64;
+                    self.for_row_ax(x, j, k, |i, m, ax| {
+                        let r = if m != 0 { br[i] - ax } else { 0.0 };
+                        ob[i] = r;
+                        sr += (r as f64) * (r as f64);
+                    });
+                    s += sr;
+                }
+                s
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
+    /// One red–black Gauss–Seidel/SOR half sweep: updates the cells with `(i+j+k) % 2 == color`.
+    /// `zero_other`: the other colour is known to be zero and is overwritten with 0 (used by the
+    /// first half sweep of a V-cycle that starts from `x = 0`: no neighbour reads).
+    pub fn sweep(&self, x: &mut [f32], b: &[f32], color: usize, omega: f32, zero_start: bool) {
+        let [n0, n1, n2] = self.n;
+        assert_eq!(x.len(), self.cells());
+        assert_eq!(b.len(), self.cells());
+        if zero_start {
+            // x = 0 everywhere, then the colour's cells get b/diag (Gauss–Seidel from zero).
+            let inv = &self.inv_diag;
+            x.par_chunks_mut(self.slab()).enumerate().for_each(|(k, o)| {
+                for j in 0..n1 {
+                    let base = n0 * (j + n1 * k);
+                    for i in 0..n0 {
+                        let m = self.mask[base + i];
+                        o[n0 * j + i] = if (i + j + k) % 2 == color {
+                            omega * b[base + i] * inv[(m & FACES) as usize]
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+            });
+            return;
+        }
+        let ptr = SharedMut(x.as_mut_ptr());
+        // With an odd periodic z-axis, slabs 0 and nz−1 hold same-coloured neighbours: the last
+        // slab is then swept after the others so the result does not depend on scheduling.
+        let split = self.periodic[2] && n2 % 2 == 1 && n2 > 1;
+        let par_slabs = if split { n2 - 1 } else { n2 };
+        let run = |k: usize| {
+            // SAFETY: this pass writes only cells of `color` in slab k and reads cells of the other
+            // colour (or, on odd periodic axes, same-coloured cells that no concurrent task writes:
+            // those within this slab are visited in a fixed order, slab nz−1 runs alone).
+            unsafe { self.sweep_slab(ptr, b, k, color, omega) }
+        };
+        (0..par_slabs).into_par_iter().for_each(run);
+        if split {
+            run(n2 - 1);
+        }
+    }
+
+    /// # Safety
+    /// `ptr` points to `self.cells()` floats; no other thread writes the cells read here.
+    unsafe fn sweep_slab(&self, ptr: SharedMut, b: &[f32], k: usize, color: usize, omega: f32) {
+        let (n0, n1) = (self.n[0], self.n[1]);
+        let p = ptr.0;
+        let c = self.c;
+        let px = self.periodic[0];
+        let zero = 0.0f32;
+        for j in 0..n1 {
+            let base = n0 * (j + n1 * k);
+            let rows = self.nbr_rows(j, k);
+            let rp = rows.map(|o| o.map_or(std::ptr::null::<f32>(), |b| p.add(b) as *const f32));
+            let rd = |r: *const f32, i: usize| if r.is_null() { zero } else { *r.add(i) };
+            let start = (j + k + color) % 2;
+            let mut i = start;
+            while i < n0 {
+                let m = self.mask[base + i];
+                let inv = self.inv_diag[(m & FACES) as usize];
+                let at = base + i;
+                if inv == 0.0 {
+                    *p.add(at) = 0.0;
+                    i += 2;
+                    continue;
+                }
+                let xl = if i > 0 {
+                    *p.add(at - 1)
+                } else if px {
+                    *p.add(base + n0 - 1)
+                } else {
+                    0.0
+                };
+                let xr = if i + 1 < n0 {
+                    *p.add(at + 1)
+                } else if px {
+                    *p.add(base)
+                } else {
+                    0.0
+                };
+                let t = |bb: u8, v: f32| if m & bb != 0 { v } else { 0.0 };
+                let s = c[0] * (t(1, xl) + t(2, xr))
+                    + c[1] * (t(4, rd(rp[0], i)) + t(8, rd(rp[1], i)))
+                    + c[2] * (t(16, rd(rp[2], i)) + t(32, rd(rp[3], i)));
+                let gs = (b[at] + s) * inv;
+                let old = *p.add(at);
+                *p.add(at) = old + omega * (gs - old);
+                i += 2;
+            }
+        }
+    }
+
+    /// One symmetric-order pair: `forward` = red then black, else black then red.
+    pub fn sweep_pair(&self, x: &mut [f32], b: &[f32], forward: bool, omega: f32) {
+        let (a, bcol) = if forward { (0, 1) } else { (1, 0) };
+        self.sweep(x, b, a, omega, false);
+        self.sweep(x, b, bcol, omega, false);
+    }
+}
+
+/// `a·b` (deterministic).
+pub(crate) fn dot(a: &[f32], b: &[f32]) -> f64 {
+    let partial: Vec<f64> = a
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(x, y)| x.iter().zip(y).map(|(&p, &q)| (p as f64) * (q as f64)).sum::<f64>())
+        .collect();
+    partial.iter().sum()
+}
+
+/// `x += α d`, `r −= α q`; returns `‖r‖²` (deterministic).
+pub(crate) fn cg_update(x: &mut [f32], r: &mut [f32], d: &[f32], q: &[f32], alpha: f64) -> f64 {
+    let a = alpha as f32;
+    let partial: Vec<f64> = x
+        .par_chunks_mut(CHUNK)
+        .zip(r.par_chunks_mut(CHUNK))
+        .zip(d.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)))
+        .map(|((x, r), (d, q))| {
+            let mut s = 0.0f64;
+            for i in 0..x.len() {
+                x[i] += a * d[i];
+                r[i] -= a * q[i];
+                s += (r[i] as f64) * (r[i] as f64);
+            }
+            s
+        })
+        .collect();
+    partial.iter().sum()
+}
+
+/// `d = z + β d`.
+pub(crate) fn xpby(d: &mut [f32], z: &[f32], beta: f64) {
+    let b = beta as f32;
+    d.par_chunks_mut(CHUNK).zip(z.par_chunks(CHUNK)).for_each(|(d, z)| {
+        for (d, &z) in d.iter_mut().zip(z) {
+            *d = z + b * *d;
+        }
+    });
+}
+
+/// `z = r / diag` (Jacobi); returns `z·r` (deterministic).
+pub(crate) fn jacobi(level: &Level, r: &[f32], z: &mut [f32]) -> f64 {
+    let inv = &level.inv_diag;
+    let partial: Vec<f64> = z
+        .par_chunks_mut(CHUNK)
+        .zip(r.par_chunks(CHUNK).zip(level.mask.par_chunks(CHUNK)))
+        .map(|(z, (r, m))| {
+            let mut s = 0.0f64;
+            for i in 0..z.len() {
+                z[i] = r[i] * inv[(m[i] & FACES) as usize];
+                s += (z[i] as f64) * (r[i] as f64);
+            }
+            s
+        })
+        .collect();
+    partial.iter().sum()
+}
+
+/// Fluid connected components without an outflow face: the null space of `A` (constants on
+/// each). `None`: none (every component reaches an outflow face); `Whole`: the fluid is one
+/// component and it is closed; `Parts`: several components, some closed.
+#[derive(Debug, Clone)]
+pub(crate) enum NullSpace {
+    None,
+    Whole {
+        fluid_cells: usize,
+    },
+    Parts {
+        label: Vec<u32>,
+        closed: Vec<bool>,
+        count: Vec<u64>,
+    },
+}
+
+impl NullSpace {
+    /// Label the fluid components of the fine level (flood fill through open faces).
+    pub fn find(level: &Level) -> Self {
+        let [n0, n1, n2] = level.n;
+        let nc = level.cells();
+        const UNSET: u32 = u32::MAX;
+        let mut label = vec![UNSET; nc];
+        let mut closed = Vec::new();
+        let mut count = Vec::new();
+        let mut stack = Vec::new();
+        for start in 0..nc {
+            if level.mask[start] & FLUID == 0 || label[start] != UNSET {
+                continue;
+            }
+            let id = closed.len() as u32;
+            let mut is_closed = true;
+            let mut cnt = 0u64;
+            label[start] = id;
+            stack.push(start);
+            while let Some(c) = stack.pop() {
+                cnt += 1;
+                let m = level.mask[c];
+                let idx = [c % n0, (c / n0) % n1, c / (n0 * n1)];
+                let strides = [1, n0, n0 * n1];
+                for axis in 0..3 {
+                    for side in 0..2 {
+                        if m & bit(axis, side) == 0 {
+                            continue;
+                        }
+                        let n = level.n[axis];
+                        let nb = if side == 0 {
+                            if idx[axis] > 0 {
+                                Some(c - strides[axis])
+                            } else if level.periodic[axis] {
+                                Some(c + (n - 1) * strides[axis])
+                            } else {
+                                None
+                            }
+                        } else if idx[axis] + 1 < n {
+                            Some(c + strides[axis])
+                        } else if level.periodic[axis] {
+                            Some(c - (n - 1) * strides[axis])
+                        } else {
+                            None
+                        };
+                        match nb {
+                            None => is_closed = false,
+                            Some(nb) => {
+                                if label[nb] == UNSET && level.mask[nb] & FLUID != 0 {
+                                    label[nb] = id;
+                                    stack.push(nb);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            closed.push(is_closed);
+            count.push(cnt);
+        }
+        let _ = n2;
+        if !closed.iter().any(|&c| c) {
+            NullSpace::None
+        } else if closed.len() == 1 {
+            NullSpace::Whole {
+                fluid_cells: count[0] as usize,
+            }
+        } else {
+            NullSpace::Parts { label, closed, count }
+        }
+    }
+
+    pub fn is_singular(&self) -> bool {
+        !matches!(self, NullSpace::None)
+    }
+
+    pub fn bytes(&self) -> usize {
+        match self {
+            NullSpace::Parts { label, closed, count } => 4 * label.len() + closed.len() + 8 * count.len(),
+            _ => 0,
+        }
+    }
+
+    /// Subtract from `v` its mean over every closed component (fluid cells only).
+    pub fn remove_mean(&self, level: &Level, v: &mut [f32]) {
+        match self {
+            NullSpace::None => {}
+            NullSpace::Whole { fluid_cells } => {
+                let mask = &level.mask;
+                let partial: Vec<f64> = v
+                    .par_chunks(CHUNK)
+                    .zip(mask.par_chunks(CHUNK))
+                    .map(|(v, m)| {
+                        v.iter()
+                            .zip(m)
+                            .filter(|(_, &m)| m & FLUID != 0)
+                            .map(|(&x, _)| x as f64)
+                            .sum::<f64>()
+                    })
+                    .collect();
+                let mean = (partial.iter().sum::<f64>() / (*fluid_cells).max(1) as f64) as f32;
+                v.par_chunks_mut(CHUNK).zip(mask.par_chunks(CHUNK)).for_each(|(v, m)| {
+                    for (x, &m) in v.iter_mut().zip(m) {
+                        if m & FLUID != 0 {
+                            *x -= mean;
+                        }
+                    }
+                });
+            }
+            NullSpace::Parts { label, closed, count } => {
+                let mut sum = vec![0.0f64; closed.len()];
+                for (x, &l) in v.iter().zip(label) {
+                    if l != u32::MAX && closed[l as usize] {
+                        sum[l as usize] += *x as f64;
+                    }
+                }
+                let mean: Vec<f32> = sum.iter().zip(count).map(|(s, &c)| (s / c as f64) as f32).collect();
+                for (x, &l) in v.iter_mut().zip(label) {
+                    if l != u32::MAX && closed[l as usize] {
+                        *x -= mean[l as usize];
+                    }
+                }
+            }
+        }
+    }
+}
