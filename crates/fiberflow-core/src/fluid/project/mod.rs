@@ -71,7 +71,9 @@ pub struct PressureWorkspace {
     dims: GridDims,
     fine: Level,
     null: NullSpace,
-    b: Vec<f32>,
+    /// The pressure iterate in f64: f32 storage would put a floor of ~ε·N²/π² under the
+    /// relative residual of smooth pressures (hydrostatic-like fields at 128³: ~1e-4).
+    x: Vec<f64>,
     r: Vec<f32>,
     d: Vec<f32>,
     q: Vec<f32>,
@@ -99,7 +101,7 @@ impl PressureWorkspace {
             dims,
             fine,
             null,
-            b: vec![0.0; n],
+            x: vec![0.0; n],
             r: vec![0.0; n],
             d: vec![0.0; n],
             q: vec![0.0; n],
@@ -108,8 +110,11 @@ impl PressureWorkspace {
     }
     /// Bytes of heap memory held.
     pub fn bytes(&self) -> usize {
-        let v = [&self.b, &self.r, &self.d, &self.q, &self.z];
-        self.fine.bytes() + self.null.bytes() + v.iter().map(|v| 4 * v.capacity()).sum::<usize>()
+        let v = [&self.r, &self.d, &self.q, &self.z];
+        self.fine.bytes()
+            + self.null.bytes()
+            + 8 * self.x.capacity()
+            + v.iter().map(|v| 4 * v.capacity()).sum::<usize>()
     }
 }
 
@@ -165,9 +170,21 @@ pub fn project(
     let dx = dims.dx;
     // A p = −(ρ dx/dt) Σ_faces u*·n  (see poisson.rs); the gradient update uses k = dt/(ρ dx).
     let scale = (density as f64 * dx as f64 / dt as f64) as f32;
-    divergence_rhs(vel, &ws.fine, scale, &mut ws.b);
-    ws.null.remove_mean(&ws.fine, &mut ws.b);
-    let bnorm = dot(&ws.b, &ws.b).sqrt();
+    let PressureWorkspace {
+        fine,
+        null,
+        x,
+        r,
+        d,
+        q,
+        z,
+        ..
+    } = ws;
+    let (fine, null) = (&*fine, &*null);
+    divergence_rhs(vel, fine, scale, r);
+    let means = null.means(fine, r);
+    null.remove_mean(fine, r);
+    let bnorm = dot(r, r).sqrt();
     if bnorm == 0.0 {
         // Already divergence-free: the pressure is zero (up to a constant on closed domains).
         pressure.par_iter_mut().for_each(|p| *p = 0.0);
@@ -185,62 +202,106 @@ pub fn project(
             converged: false,
         });
     }
-    if ws.null.is_singular() {
-        ws.null.remove_mean(&ws.fine, pressure);
-    }
+    x.par_iter_mut()
+        .zip(pressure.par_iter())
+        .for_each(|(x, &p)| *x = p as f64);
+    null.remove_mean(fine, x);
     let tol = params.tolerance;
     let cap = params.max_iterations.max(1);
-    let PressureWorkspace {
-        fine,
-        null,
-        b,
-        r,
-        d,
-        q,
-        z,
-        ..
-    } = ws;
-    let stats = match params.solver {
-        PressureSolver::Pcg | PressureSolver::Mgpcg => {
-            let v = CgVectors { b, r, d, q, z };
-            pcg::solve(fine, null, pressure, v, bnorm, tol, cap, |r, z, _| {
-                jacobi(fine, r, z);
-            })
-        }
-        PressureSolver::Relaxation => {
-            relaxation::solve(fine, null, pressure, b, r, bnorm, tol, cap * 20, params.sor_omega)
+    let stats = {
+        let vel = &*vel;
+        let true_residual = |x: &[f64], out: &mut [f32]| residual_from_velocity(vel, fine, scale, null, &means, x, out);
+        match params.solver {
+            PressureSolver::Pcg | PressureSolver::Mgpcg => {
+                let v = CgVectors { r, d, q, z };
+                pcg::solve(fine, null, x, v, true_residual, bnorm, tol, cap, |r, z, _| {
+                    jacobi(fine, r, z);
+                })
+            }
+            PressureSolver::Relaxation => relaxation::solve(
+                fine,
+                null,
+                x,
+                r,
+                d,
+                q,
+                true_residual,
+                bnorm,
+                tol,
+                cap * 20,
+                params.sor_omega,
+            ),
         }
     };
-    if null.is_singular() {
-        null.remove_mean(fine, pressure);
-    }
-    apply_gradient(
-        vel,
-        pressure,
-        masks,
-        bc,
-        (dt as f64 / (density as f64 * dx as f64)) as f32,
-    );
+    null.remove_mean(fine, x);
+    apply_gradient(vel, x, masks, bc, dt as f64 / (density as f64 * dx as f64));
     sync_periodic(vel, bc);
+    pressure
+        .par_iter_mut()
+        .zip(x.par_iter())
+        .for_each(|(p, &x)| *p = x as f32);
     Ok(stats)
+}
+
+/// `−scale · Σ_faces u·n` of cell `(i, j, k)` (`n` outward): the right-hand side `b_c`.
+#[inline]
+fn rhs_cell(vel: &MacVelocity, scale: f32, i: usize, j: usize, k: usize) -> f32 {
+    let d = vel.dims;
+    let (u, v, w) = (&vel.c[0], &vel.c[1], &vel.c[2]);
+    let flux = (u[d.face(0, i + 1, j, k)] - u[d.face(0, i, j, k)])
+        + (v[d.face(1, i, j + 1, k)] - v[d.face(1, i, j, k)])
+        + (w[d.face(2, i, j, k + 1)] - w[d.face(2, i, j, k)]);
+    -scale * flux
+}
+
+/// `out = b − A x` with `b` from the velocity (projected onto the range of `A` by `means`) and
+/// `A x` in f64; returns `‖out‖²` (deterministic: per-slab partial sums).
+fn residual_from_velocity(
+    vel: &MacVelocity,
+    level: &Level,
+    scale: f32,
+    null: &NullSpace,
+    means: &[f64],
+    x: &[f64],
+    out: &mut [f32],
+) -> f64 {
+    let [nx, ny, _] = vel.dims.n;
+    let partial: Vec<f64> = out
+        .par_chunks_mut(nx * ny)
+        .enumerate()
+        .map(|(k, o)| {
+            let mut s = 0.0f64;
+            for j in 0..ny {
+                for i in 0..nx {
+                    let c = i + nx * (j + ny * k);
+                    let r = if level.mask[c] & FLUID != 0 {
+                        let b = rhs_cell(vel, scale, i, j, k) as f64 - null.offset(means, level, c);
+                        (b - level.ax64(x, i, j, k)) as f32
+                    } else {
+                        0.0
+                    };
+                    o[i + nx * j] = r;
+                    s += r as f64 * r as f64;
+                }
+            }
+            s
+        })
+        .collect();
+    partial.iter().sum()
 }
 
 /// `b_c = −scale · Σ_faces u·n` over fluid cells (`n` outward), 0 in solid cells.
 fn divergence_rhs(vel: &MacVelocity, level: &Level, scale: f32, b: &mut [f32]) {
-    let d = vel.dims;
-    let [nx, ny, _] = d.n;
-    let (u, v, w) = (&vel.c[0], &vel.c[1], &vel.c[2]);
+    let [nx, ny, _] = vel.dims.n;
     b.par_chunks_mut(nx * ny).enumerate().for_each(|(k, out)| {
         for j in 0..ny {
-            let u0 = d.face(0, 0, j, k);
-            let v0 = d.face(1, 0, j, k);
-            let v1 = d.face(1, 0, j + 1, k);
-            let w0 = d.face(2, 0, j, k);
-            let w1 = d.face(2, 0, j, k + 1);
-            let m = &level.mask[nx * (j + ny * k)..nx * (j + ny * k) + nx];
             for i in 0..nx {
-                let flux = (u[u0 + i + 1] - u[u0 + i]) + (v[v1 + i] - v[v0 + i]) + (w[w1 + i] - w[w0 + i]);
-                out[i + nx * j] = if m[i] & FLUID != 0 { -scale * flux } else { 0.0 };
+                let c = i + nx * (j + ny * k);
+                out[i + nx * j] = if level.mask[c] & FLUID != 0 {
+                    rhs_cell(vel, scale, i, j, k)
+                } else {
+                    0.0
+                };
             }
         }
     });
@@ -248,7 +309,7 @@ fn divergence_rhs(vel: &MacVelocity, level: &Level, scale: f32, b: &mut [f32]) {
 
 /// `u −= k·(p_hi − p_lo)` on every non-fixed face (`k = dt/(ρ dx)`); ghosts outside an open face
 /// hold 0 Pa, periodic axes wrap.
-fn apply_gradient(vel: &mut MacVelocity, p: &[f32], masks: &FaceMasks, bc: &DomainBoundaries, k: f32) {
+fn apply_gradient(vel: &mut MacVelocity, p: &[f64], masks: &FaceMasks, bc: &DomainBoundaries, k: f64) {
     let d = vel.dims;
     let n = d.n;
     let periodic = bc.periodic_axes();
@@ -288,7 +349,7 @@ fn apply_gradient(vel: &mut MacVelocity, p: &[f32], masks: &FaceMasks, bc: &Doma
                     } else {
                         0.0
                     };
-                    out[i] -= k * (p_hi - p_lo);
+                    out[i] = (out[i] as f64 - k * (p_hi - p_lo)) as f32;
                 }
             });
     }

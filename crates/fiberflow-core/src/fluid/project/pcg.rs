@@ -14,7 +14,6 @@ use super::SolveStats;
 
 /// The vectors PCG needs, all of the fine level's length.
 pub(crate) struct CgVectors<'a> {
-    pub b: &'a [f32],
     pub r: &'a mut [f32],
     pub d: &'a mut [f32],
     pub q: &'a mut [f32],
@@ -22,22 +21,24 @@ pub(crate) struct CgVectors<'a> {
 }
 
 /// Solve `A x = b` from the warm start `x` to `‖b − A x‖ ≤ tol·‖b‖` (`bnorm = ‖b‖ > 0`).
+/// `true_residual(x, r)` writes `r = b − A x` (in f64 from `x`) and returns `‖r‖²`.
 /// `precond(r, z, scratch)` writes `z ≈ A⁻¹ r` (a fixed SPD linear map) and may use `scratch`;
 /// it returns nothing, `z·r` is computed here.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     level: &Level,
     null: &NullSpace,
-    x: &mut [f32],
+    x: &mut [f64],
     v: CgVectors<'_>,
+    true_residual: impl Fn(&[f64], &mut [f32]) -> f64,
     bnorm: f64,
     tol: f64,
     max_iterations: usize,
     mut precond: impl FnMut(&[f32], &mut [f32], &mut [f32]),
 ) -> SolveStats {
-    let CgVectors { b, r, d, q, z } = v;
+    let CgVectors { r, d, q, z } = v;
     let target = tol * bnorm;
-    let mut rr = level.residual(x, b, r);
+    let mut rr = true_residual(x, r);
     let mut iterations = 0usize;
     if rr.sqrt() <= target {
         return SolveStats {
@@ -62,7 +63,7 @@ pub(crate) fn solve(
             break;
         }
         let dq = level.apply_dot(d, q);
-        if !(dq > 0.0) || !rz.is_finite() {
+        if dq.is_nan() || dq <= 0.0 || !rz.is_finite() {
             // Breakdown (d in the null space or lost to round-off): nothing more to gain.
             break;
         }
@@ -72,7 +73,7 @@ pub(crate) fn solve(
         iterations += 1;
         if rr.sqrt() <= target {
             // Confirm with the true residual.
-            rr = level.residual(x, b, r);
+            rr = true_residual(x, r);
             rr_is_true = true;
             if rr.sqrt() <= target || iterations >= max_iterations {
                 break;
@@ -88,7 +89,7 @@ pub(crate) fn solve(
         xpby(d, z, beta);
     }
     if !rr_is_true {
-        rr = level.residual(x, b, r);
+        rr = true_residual(x, r);
     }
     let res = rr.sqrt() / bnorm;
     SolveStats {

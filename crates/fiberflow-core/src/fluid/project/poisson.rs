@@ -406,6 +406,45 @@ impl Level {
         }
     }
 
+    /// `(A x)_c` of cell `(i, j, k)` for an f64 vector (general neighbour logic; used for the
+    /// true residual, not in the inner loops).
+    #[inline]
+    pub fn ax64(&self, x: &[f64], i: usize, j: usize, k: usize) -> f64 {
+        let n = self.n;
+        let strides = [1, n[0], n[0] * n[1]];
+        let idx = [i, j, k];
+        let c = i + n[0] * (j + n[1] * k);
+        let m = self.mask[c];
+        let xc = x[c];
+        let mut s = 0.0f64;
+        for axis in 0..3 {
+            let mut sa = 0.0f64;
+            for side in 0..2 {
+                if m & bit(axis, side) == 0 {
+                    continue;
+                }
+                let nb = if side == 0 {
+                    if idx[axis] > 0 {
+                        x[c - strides[axis]]
+                    } else if self.periodic[axis] {
+                        x[c + (n[axis] - 1) * strides[axis]]
+                    } else {
+                        0.0
+                    }
+                } else if idx[axis] + 1 < n[axis] {
+                    x[c + strides[axis]]
+                } else if self.periodic[axis] {
+                    x[c - (n[axis] - 1) * strides[axis]]
+                } else {
+                    0.0
+                };
+                sa += xc - nb;
+            }
+            s += self.c[axis] as f64 * sa;
+        }
+        s
+    }
+
     /// One symmetric-order pair: `forward` = red then black, else black then red.
     pub fn sweep_pair(&self, x: &mut [f32], b: &[f32], forward: bool, omega: f32) {
         let (a, bcol) = if forward { (0, 1) } else { (1, 0) };
@@ -425,7 +464,7 @@ pub(crate) fn dot(a: &[f32], b: &[f32]) -> f64 {
 }
 
 /// `x += α d`, `r −= α q`; returns `‖r‖²` (deterministic).
-pub(crate) fn cg_update(x: &mut [f32], r: &mut [f32], d: &[f32], q: &[f32], alpha: f64) -> f64 {
+pub(crate) fn cg_update(x: &mut [f64], r: &mut [f32], d: &[f32], q: &[f32], alpha: f64) -> f64 {
     let a = alpha as f32;
     let partial: Vec<f64> = x
         .par_chunks_mut(CHUNK)
@@ -434,7 +473,7 @@ pub(crate) fn cg_update(x: &mut [f32], r: &mut [f32], d: &[f32], q: &[f32], alph
         .map(|((x, r), (d, q))| {
             let mut s = 0.0f64;
             for i in 0..x.len() {
-                x[i] += a * d[i];
+                x[i] += alpha * d[i] as f64;
                 r[i] -= a * q[i];
                 s += (r[i] as f64) * (r[i] as f64);
             }
@@ -472,26 +511,50 @@ pub(crate) fn jacobi(level: &Level, r: &[f32], z: &mut [f32]) -> f64 {
     partial.iter().sum()
 }
 
+/// A value the null-space projection can shift: the f32 vectors and the f64 pressure iterate.
+pub(crate) trait Val: Copy + Send + Sync {
+    fn get(self) -> f64;
+    fn shifted(self, by: f64) -> Self;
+}
+impl Val for f32 {
+    #[inline]
+    fn get(self) -> f64 {
+        self as f64
+    }
+    #[inline]
+    fn shifted(self, by: f64) -> Self {
+        self - by as f32
+    }
+}
+impl Val for f64 {
+    #[inline]
+    fn get(self) -> f64 {
+        self
+    }
+    #[inline]
+    fn shifted(self, by: f64) -> Self {
+        self - by
+    }
+}
+
+/// Label of a cell outside every closed component.
+const OPEN: u16 = u16::MAX;
+
 /// Fluid connected components without an outflow face: the null space of `A` (constants on
 /// each). `None`: none (every component reaches an outflow face); `Whole`: the fluid is one
-/// component and it is closed; `Parts`: several components, some closed.
+/// component and it is closed; `Parts`: several components, some closed (`label` numbers the
+/// closed ones; beyond 65535 closed components the rest are left unprojected).
 #[derive(Debug, Clone)]
 pub(crate) enum NullSpace {
     None,
-    Whole {
-        fluid_cells: usize,
-    },
-    Parts {
-        label: Vec<u32>,
-        closed: Vec<bool>,
-        count: Vec<u64>,
-    },
+    Whole { fluid_cells: usize },
+    Parts { label: Vec<u16>, count: Vec<u64> },
 }
 
 impl NullSpace {
     /// Label the fluid components of the fine level (flood fill through open faces).
     pub fn find(level: &Level) -> Self {
-        let [n0, n1, n2] = level.n;
+        let [n0, n1, _] = level.n;
         let nc = level.cells();
         const UNSET: u32 = u32::MAX;
         let mut label = vec![UNSET; nc];
@@ -548,16 +611,28 @@ impl NullSpace {
             closed.push(is_closed);
             count.push(cnt);
         }
-        let _ = n2;
         if !closed.iter().any(|&c| c) {
-            NullSpace::None
-        } else if closed.len() == 1 {
-            NullSpace::Whole {
-                fluid_cells: count[0] as usize,
-            }
-        } else {
-            NullSpace::Parts { label, closed, count }
+            return NullSpace::None;
         }
+        if closed.len() == 1 {
+            return NullSpace::Whole {
+                fluid_cells: count[0] as usize,
+            };
+        }
+        // Renumber the closed components 0.. (u16), everything else OPEN.
+        let mut renum = vec![OPEN; closed.len()];
+        let mut counts = Vec::new();
+        for (c, &is_closed) in closed.iter().enumerate() {
+            if is_closed && counts.len() < OPEN as usize {
+                renum[c] = counts.len() as u16;
+                counts.push(count[c]);
+            }
+        }
+        let label = label
+            .iter()
+            .map(|&l| if l == UNSET { OPEN } else { renum[l as usize] })
+            .collect();
+        NullSpace::Parts { label, count: counts }
     }
 
     pub fn is_singular(&self) -> bool {
@@ -566,51 +641,77 @@ impl NullSpace {
 
     pub fn bytes(&self) -> usize {
         match self {
-            NullSpace::Parts { label, closed, count } => 4 * label.len() + closed.len() + 8 * count.len(),
+            NullSpace::Parts { label, count } => 2 * label.capacity() + 8 * count.capacity(),
             _ => 0,
         }
     }
 
-    /// Subtract from `v` its mean over every closed component (fluid cells only).
-    pub fn remove_mean(&self, level: &Level, v: &mut [f32]) {
+    /// Mean of `v` over each closed component (fluid cells only), deterministic.
+    pub fn means<T: Val>(&self, level: &Level, v: &[T]) -> Vec<f64> {
         match self {
-            NullSpace::None => {}
+            NullSpace::None => Vec::new(),
             NullSpace::Whole { fluid_cells } => {
-                let mask = &level.mask;
                 let partial: Vec<f64> = v
                     .par_chunks(CHUNK)
-                    .zip(mask.par_chunks(CHUNK))
+                    .zip(level.mask.par_chunks(CHUNK))
                     .map(|(v, m)| {
                         v.iter()
                             .zip(m)
                             .filter(|(_, &m)| m & FLUID != 0)
-                            .map(|(&x, _)| x as f64)
+                            .map(|(&x, _)| x.get())
                             .sum::<f64>()
                     })
                     .collect();
-                let mean = (partial.iter().sum::<f64>() / (*fluid_cells).max(1) as f64) as f32;
-                v.par_chunks_mut(CHUNK).zip(mask.par_chunks(CHUNK)).for_each(|(v, m)| {
-                    for (x, &m) in v.iter_mut().zip(m) {
-                        if m & FLUID != 0 {
-                            *x -= mean;
-                        }
-                    }
-                });
+                vec![partial.iter().sum::<f64>() / (*fluid_cells).max(1) as f64]
             }
-            NullSpace::Parts { label, closed, count } => {
-                let mut sum = vec![0.0f64; closed.len()];
+            NullSpace::Parts { label, count } => {
+                let mut sum = vec![0.0f64; count.len()];
                 for (x, &l) in v.iter().zip(label) {
-                    if l != u32::MAX && closed[l as usize] {
-                        sum[l as usize] += *x as f64;
+                    if l != OPEN {
+                        sum[l as usize] += x.get();
                     }
                 }
-                let mean: Vec<f32> = sum.iter().zip(count).map(|(s, &c)| (s / c as f64) as f32).collect();
-                for (x, &l) in v.iter_mut().zip(label) {
-                    if l != u32::MAX && closed[l as usize] {
-                        *x -= mean[l as usize];
-                    }
+                sum.iter().zip(count).map(|(s, &c)| s / c as f64).collect()
+            }
+        }
+    }
+
+    /// The mean to subtract at cell `c` (0 outside closed components).
+    #[inline]
+    pub fn offset(&self, means: &[f64], level: &Level, c: usize) -> f64 {
+        match self {
+            NullSpace::None => 0.0,
+            NullSpace::Whole { .. } => {
+                if level.mask[c] & FLUID != 0 {
+                    means[0]
+                } else {
+                    0.0
+                }
+            }
+            NullSpace::Parts { label, .. } => {
+                let l = label[c];
+                if l == OPEN {
+                    0.0
+                } else {
+                    means[l as usize]
                 }
             }
         }
+    }
+
+    /// Subtract from `v` its mean over every closed component (fluid cells only).
+    pub fn remove_mean<T: Val>(&self, level: &Level, v: &mut [T]) {
+        if !self.is_singular() {
+            return;
+        }
+        let means = self.means(level, v);
+        v.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, v)| {
+            for (o, x) in v.iter_mut().enumerate() {
+                let off = self.offset(&means, level, ci * CHUNK + o);
+                if off != 0.0 {
+                    *x = x.shifted(off);
+                }
+            }
+        });
     }
 }

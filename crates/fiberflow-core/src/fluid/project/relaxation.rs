@@ -7,32 +7,51 @@
 
 use super::poisson::{Level, NullSpace};
 use super::SolveStats;
+use rayon::prelude::*;
 
 /// Iterate from the warm start `x` until `‖b − A x‖ ≤ tol·‖b‖` or `max_iterations` sweeps.
-/// `scratch` holds the residual.
+///
+/// Defect-correction form, so that f32 sweeps reach tolerances near f32 round-off: with the
+/// residual `r = b − A x` (from the f64 iterate), sweep `A e = r` from `e = 0` until its residual
+/// `r − A e` has fallen 1000-fold (or to the target), then `x += e` and recompute `r`. Each sweep
+/// is one iteration; the stopping test uses the residual of the current `x + e`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     level: &Level,
     null: &NullSpace,
-    x: &mut [f32],
-    b: &[f32],
+    x: &mut [f64],
+    r: &mut [f32],
+    e: &mut [f32],
     scratch: &mut [f32],
+    true_residual: impl Fn(&[f64], &mut [f32]) -> f64,
     bnorm: f64,
     tol: f64,
     max_iterations: usize,
     omega: f32,
 ) -> SolveStats {
     let target = tol * bnorm;
-    let mut rr = level.residual(x, b, scratch);
+    let mut rr = true_residual(x, r);
     let mut iterations = 0;
     while rr.sqrt() > target && iterations < max_iterations {
-        level.sweep_pair(x, b, true, omega);
-        iterations += 1;
-        if null.is_singular() && iterations % 64 == 0 {
-            // Keep the free constant from drifting (it would cost f32 precision).
-            null.remove_mean(level, x);
+        let inner_target = target.max(1e-3 * rr.sqrt());
+        let mut first = true;
+        loop {
+            if first {
+                level.sweep(e, r, 0, omega, true);
+                level.sweep(e, r, 1, omega, false);
+                first = false;
+            } else {
+                level.sweep_pair(e, r, true, omega);
+            }
+            iterations += 1;
+            let ri = level.residual(e, r, scratch);
+            if ri.sqrt() <= inner_target || iterations >= max_iterations || !ri.is_finite() {
+                break;
+            }
         }
-        rr = level.residual(x, b, scratch);
+        null.remove_mean(level, e);
+        x.par_iter_mut().zip(e.par_iter()).for_each(|(x, &e)| *x += e as f64);
+        rr = true_residual(x, r);
         if !rr.is_finite() {
             break;
         }
