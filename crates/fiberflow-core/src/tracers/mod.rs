@@ -331,7 +331,7 @@ pub fn advance(
                     *s = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
                     lost += 1;
                 } else {
-                    *s = dist2.sqrt() / dt;
+                    *s = if dt > 0.0 { dist2.sqrt() / dt } else { 0.0 };
                 }
                 *p = x;
             }
