@@ -291,6 +291,7 @@ impl Simulation {
             .time("fiber_integrate", || {
                 crate::fibers::integrate::integrate(&mut state.fibers, &params.fibers, &fiber_env, time, dt)
             })
+            .and_then(|()| state.fibers.check_speed(params.blowup_speed))
             .map_err(|detail| SimError::Diverged {
                 stage: "fiber_integrate",
                 step,

@@ -66,9 +66,9 @@ fn hang_chain(s_over_d: f32, segments: usize) -> (f32, f32) {
         obstacles: &[],
         fluid_density: 1000.0,
     };
-    let dt = 0.05;
+    let dt = 0.05f32;
     for step in 0..1500 {
-        step_uncoupled(&mut fibers, &params, &env, step as f64 * dt as f64, dt as f32).unwrap();
+        step_uncoupled(&mut fibers, &params, &env, step as f64 * dt as f64, dt).unwrap();
     }
     let speed = fibers
         .vel

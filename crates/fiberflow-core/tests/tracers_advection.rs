@@ -1,6 +1,7 @@
 //! Tracers (validation 8), in prescribed velocity fields (no fluid solve):
 //! - solid-body rotation about the box axis: after one revolution with RK3 every tracer is within
-//!   1% of its orbit radius of where it started (RK2 is checked to be less accurate);
+//!   1% of its orbit radius of where it started (RK2 is checked to be less accurate), with the
+//!   periodic reordering by cell on (tracers are matched through `ids`);
 //! - a uniform stream from an inflow face to an outflow face past a sphere obstacle: the count
 //!   never changes, the lost ones are respawned on the inflow face, none sits in a solid cell,
 //!   and respawning is deterministic for 1 and 2 threads.
@@ -35,6 +36,7 @@ fn one_revolution(method: TracerIntegrator) -> f32 {
             min: [0.2, 0.2, 0.01],
             max: [0.8, 0.8, 0.11],
         },
+        sort_every: 16, // slots get reordered; `ids` maps them back
     };
     let steps = 120;
     let dt = std::f32::consts::TAU / omega / steps as f32;
@@ -47,7 +49,8 @@ fn one_revolution(method: TracerIntegrator) -> f32 {
     }
     assert_eq!(respawned, 0, "no tracer should leave in a rotation inside the box");
     let mut worst = 0.0f32;
-    for (a, b) in start.iter().zip(&set.pos) {
+    for (&id, b) in set.ids.iter().zip(&set.pos) {
+        let a = &start[id as usize];
         let r = ((a[0] - 0.5).powi(2) + (a[1] - 0.5).powi(2)).sqrt().max(0.02);
         let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
         worst = worst.max(d / r);

@@ -33,7 +33,7 @@
 pub mod drag_laws;
 
 use crate::fibers::{dot, norm, sub, FiberSet};
-use crate::grid::peskin_delta::peskin4_stencil;
+use crate::grid::peskin_delta::peskin4_for_each;
 use crate::grid::{trilinear_stencil, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -128,11 +128,7 @@ pub fn for_each_weight(
                 f(i as usize, w);
             }
         }
-        Kernel::Peskin4 => {
-            for (i, w) in peskin4_stencil(dims, axis, pos, periodic) {
-                f(i as usize, w);
-            }
-        }
+        Kernel::Peskin4 => peskin4_for_each(dims, axis, pos, periodic, f),
     }
 }
 

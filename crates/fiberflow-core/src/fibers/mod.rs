@@ -576,6 +576,23 @@ impl FiberSet {
         }
     }
 
+    /// `Err` naming the first particle whose position/velocity is NaN/Inf or whose speed exceeds
+    /// `limit` (m/s).
+    pub fn check_speed(&self, limit: f32) -> Result<(), String> {
+        for (p, (x, v)) in self.pos.iter().zip(&self.vel).enumerate() {
+            let s = norm(*v);
+            if x.iter().chain(v).any(|e| !e.is_finite()) || !(s <= limit) {
+                let f = self.fiber_of(p);
+                return Err(format!(
+                    "fiber {f} particle {}: speed {s:.3e} m/s (limit {limit:.1e}) or NaN — for an explicit \
+                     integrator reduce dt or add substeps",
+                    p - self.offsets[f]
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Largest relative stretch |(|d| − L₀)/L₀| over all segments.
     pub fn max_strain(&self) -> f32 {
         let mut m = 0.0f32;

@@ -55,9 +55,16 @@ fn axis_nodes(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> ([usize
     (idx, w)
 }
 
-/// The Peskin 4-point stencil of face component `axis` at world position `pos` (m).
-#[inline]
-pub fn peskin4_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> Stencil64 {
+/// Call `f(flat face index, weight)` for the 64 faces of the Peskin 4-point stencil of face
+/// component `axis` at world position `pos` (m), without materializing the stencil.
+#[inline(always)]
+pub fn peskin4_for_each(
+    dims: &GridDims,
+    axis: usize,
+    pos: [f32; 3],
+    periodic: [bool; 3],
+    mut f: impl FnMut(usize, f32),
+) {
     let s = dims.face_shape(axis);
     let inv = 1.0 / dims.dx;
     let mut ix = [[0usize; 4]; 3];
@@ -69,18 +76,26 @@ pub fn peskin4_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [b
         wx[b] = w;
     }
     let (sx, sxy) = (s[0], s[0] * s[1]);
-    let mut out = [(0u32, 0.0f32); 64];
-    let mut q = 0;
     for c in 0..4 {
         for b in 0..4 {
             let wbc = wx[1][b] * wx[2][c];
             let row = sx * ix[1][b] + sxy * ix[2][c];
             for a in 0..4 {
-                out[q] = ((ix[0][a] + row) as u32, wx[0][a] * wbc);
-                q += 1;
+                f(ix[0][a] + row, wx[0][a] * wbc);
             }
         }
     }
+}
+
+/// The Peskin 4-point stencil of face component `axis` at world position `pos` (m).
+#[inline]
+pub fn peskin4_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> Stencil64 {
+    let mut out = [(0u32, 0.0f32); 64];
+    let mut q = 0;
+    peskin4_for_each(dims, axis, pos, periodic, |i, w| {
+        out[q] = (i as u32, w);
+        q += 1;
+    });
     out
 }
 

@@ -9,15 +9,22 @@
 //! probability ∝ its volume flux, at a random depth up to `speed·dt` inside, as if injected
 //! continuously) or, without inflow, at a random point of a fluid cell. The count never changes.
 //!
-//! Randomness is counter-based and deterministic for any thread count: respawn number `c` of
-//! tracer `i` draws from a ChaCha8 stream seeded with `seed` on stream `(i, c)`.
+//! Randomness is counter-based and deterministic for any thread count: the `k`-th respawn of the
+//! whole run (tracers lost in one step are numbered in index order) draws from the ChaCha8 stream
+//! `k` of a generator seeded with `seed`, so no two respawns share random numbers.
 //! `speeds[i]` is the mean speed over the last step `|x⁺ − x|/dt` (m/s), or the local flow speed
 //! right after a respawn.
+//!
+//! Performance: every [`TracerParams::sort_every`] steps the tracers are reordered by cell
+//! (a stable sort, deterministic), so that consecutive tracers read neighbouring faces; `ids[i]`
+//! is the original index of the tracer now in slot `i`, for code that follows individual markers.
+//! Velocity sampling is fused ([`sample_velocity_fused`]): the six axis coordinates (face and
+//! cell-centre along each axis) are computed once for the three components.
 
 // Index loops over the three components read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::grid::{sample_velocity, Boundary, CellFlags, DomainBoundaries, Face, InflowProfile, MacVelocity};
+use crate::grid::{Boundary, CellFlags, DomainBoundaries, Face, InflowProfile, MacVelocity};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -56,6 +63,8 @@ pub struct TracerParams {
     pub integrator: TracerIntegrator,
     /// Default `Auto`.
     pub source: TracerSource,
+    /// Reorder the tracers by cell every this many steps (0 = never). Default 16.
+    pub sort_every: u32,
 }
 
 impl Default for TracerParams {
@@ -65,6 +74,7 @@ impl Default for TracerParams {
             seed: 1,
             integrator: TracerIntegrator::Rk3,
             source: TracerSource::Auto,
+            sort_every: 16,
         }
     }
 }
@@ -87,12 +97,14 @@ impl TracerParams {
 pub struct TracerSet {
     pub pos: Vec<[f32; 3]>,
     pub speed: Vec<f32>,
-    /// How many times each tracer has been respawned (its RNG counter).
-    pub respawns: Vec<u32>,
+    /// Original index of the tracer in each slot (slots are reordered for cache locality).
+    pub ids: Vec<u32>,
     /// The seed the set was made with.
     pub seed: u64,
-    /// Respawns over the whole run.
+    /// Respawns over the whole run (also the next respawn's RNG stream).
     pub total_respawns: u64,
+    /// Steps taken (drives the periodic reordering).
+    pub steps: u64,
 }
 
 /// The world the tracers move in.
@@ -123,9 +135,9 @@ impl TracerDomain<'_> {
     }
 }
 
-fn rng_for(seed: u64, tracer: usize, count: u32) -> ChaCha8Rng {
+fn rng_for(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
-    r.set_stream(((tracer as u64) << 24) ^ count as u64);
+    r.set_stream(stream);
     r
 }
 
@@ -211,8 +223,8 @@ fn inflow_point(rng: &mut ChaCha8Rng, dom: &TracerDomain, dt: f32) -> Option<[f3
     None
 }
 
-fn respawn_point(seed: u64, i: usize, count: u32, source: &TracerSource, dom: &TracerDomain, dt: f32) -> [f32; 3] {
-    let mut rng = rng_for(seed, i, count);
+fn respawn_point(seed: u64, stream: u64, source: &TracerSource, dom: &TracerDomain, dt: f32) -> [f32; 3] {
+    let mut rng = rng_for(seed, stream);
     let ext = dom.flags.dims.extent();
     match source {
         TracerSource::Region { min, max } => random_fluid_point(&mut rng, dom, *min, *max),
@@ -233,14 +245,15 @@ impl TracerSet {
         };
         let pos: Vec<[f32; 3]> = (0..count)
             .into_par_iter()
-            .map(|i| random_fluid_point(&mut rng_for(seed ^ 0x9e37_79b9_7f4a_7c15, i, 0), dom, lo, hi))
+            .map(|i| random_fluid_point(&mut rng_for(seed ^ 0x9e37_79b9_7f4a_7c15, i as u64), dom, lo, hi))
             .collect();
         Self {
             speed: vec![0.0; count],
-            respawns: vec![0; count],
+            ids: (0..count as u32).collect(),
             pos,
             seed,
             total_respawns: 0,
+            steps: 0,
         }
     }
     pub fn len(&self) -> usize {
@@ -259,6 +272,64 @@ impl TracerSet {
     }
 }
 
+/// `(lower index, upper index, fraction)` along one axis for grid coordinate `g` over `nodes`
+/// stored nodes (`cells` cells); same convention as [`crate::grid::interp`].
+#[inline(always)]
+fn axis_lerp(g: f32, nodes: usize, cells: usize, periodic: bool) -> (usize, usize, f32) {
+    if periodic {
+        let n = cells as f32;
+        let mut g = g.rem_euclid(n);
+        if g >= n {
+            g = 0.0;
+        }
+        let i0 = (g as usize).min(cells - 1);
+        (i0, if i0 + 1 == cells { 0 } else { i0 + 1 }, g - i0 as f32)
+    } else if nodes == 1 {
+        (0, 0, 0.0)
+    } else {
+        let g = if g.is_nan() {
+            0.0
+        } else {
+            g.clamp(0.0, (nodes - 1) as f32)
+        };
+        let i0 = (g as usize).min(nodes - 2);
+        (i0, i0 + 1, g - i0 as f32)
+    }
+}
+
+/// Trilinear velocity (m/s) at `x`: [`crate::grid::sample_velocity`] (equal up to round-off)
+/// with the face and cell-centre coordinates of each axis computed once for all three components.
+#[inline]
+pub fn sample_velocity_fused(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
+    let d = &vel.dims;
+    let inv = 1.0 / d.dx;
+    let mut face = [(0usize, 0usize, 0.0f32); 3];
+    let mut centre = [(0usize, 0usize, 0.0f32); 3];
+    for b in 0..3 {
+        let g = x[b] * inv;
+        face[b] = axis_lerp(g, d.n[b] + 1, d.n[b], periodic[b]);
+        centre[b] = axis_lerp(g - 0.5, d.n[b], d.n[b], periodic[b]);
+    }
+    let mut out = [0.0f32; 3];
+    for a in 0..3 {
+        let c = [
+            if a == 0 { face[0] } else { centre[0] },
+            if a == 1 { face[1] } else { centre[1] },
+            if a == 2 { face[2] } else { centre[2] },
+        ];
+        let sx = d.n[0] + usize::from(a == 0);
+        let sxy = sx * (d.n[1] + usize::from(a == 1));
+        let f = &vel.c[a];
+        let (j0, j1, k0, k1) = (c[1].0 * sx, c[1].1 * sx, c[2].0 * sxy, c[2].1 * sxy);
+        let (tx, ty, tz) = (c[0].2, c[1].2, c[2].2);
+        let lerp = |row: usize| f[row + c[0].0] + tx * (f[row + c[0].1] - f[row + c[0].0]);
+        let y0 = lerp(j0 + k0) + ty * (lerp(j1 + k0) - lerp(j0 + k0));
+        let y1 = lerp(j0 + k1) + ty * (lerp(j1 + k1) - lerp(j0 + k1));
+        out[a] = y0 + tz * (y1 - y0);
+    }
+    out
+}
+
 #[inline]
 fn axpy(x: [f32; 3], h: f32, k: [f32; 3]) -> [f32; 3] {
     [x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2]]
@@ -267,15 +338,15 @@ fn axpy(x: [f32; 3], h: f32, k: [f32; 3]) -> [f32; 3] {
 /// One Runge–Kutta step of a point through `vel` (no wrapping, no respawn).
 #[inline]
 pub fn rk_step(vel: &MacVelocity, x: [f32; 3], dt: f32, periodic: [bool; 3], method: TracerIntegrator) -> [f32; 3] {
-    let k1 = sample_velocity(vel, x, periodic);
+    let k1 = sample_velocity_fused(vel, x, periodic);
     match method {
         TracerIntegrator::Rk2 => {
-            let k2 = sample_velocity(vel, axpy(x, 0.5 * dt, k1), periodic);
+            let k2 = sample_velocity_fused(vel, axpy(x, 0.5 * dt, k1), periodic);
             axpy(x, dt, k2)
         }
         TracerIntegrator::Rk3 => {
-            let k2 = sample_velocity(vel, axpy(x, 0.5 * dt, k1), periodic);
-            let k3 = sample_velocity(vel, axpy(x, 0.75 * dt, k2), periodic);
+            let k2 = sample_velocity_fused(vel, axpy(x, 0.5 * dt, k1), periodic);
+            let k3 = sample_velocity_fused(vel, axpy(x, 0.75 * dt, k2), periodic);
             let h = dt / 9.0;
             [
                 x[0] + h * (2.0 * k1[0] + 3.0 * k2[0] + 4.0 * k3[0]),
@@ -287,7 +358,8 @@ pub fn rk_step(vel: &MacVelocity, x: [f32; 3], dt: f32, periodic: [bool; 3], met
 }
 
 /// The `tracers` stage: (re)seed when the count or seed changed, advance every tracer by `dt`,
-/// respawn the lost ones. Returns how many were respawned.
+/// respawn the lost ones, and reorder by cell every `sort_every` steps. Returns how many were
+/// respawned.
 pub fn advance(
     set: &mut TracerSet,
     params: &TracerParams,
@@ -297,22 +369,21 @@ pub fn advance(
     dt: f32,
 ) -> usize {
     let dom = TracerDomain { flags, bc };
-    if set.len() != params.count || set.seed != params.seed || set.speed.len() != set.pos.len() {
+    let n = set.pos.len();
+    if n != params.count || set.seed != params.seed || set.speed.len() != n || set.ids.len() != n {
         *set = TracerSet::seeded(params.count, params.seed, &params.source, &dom);
     }
     let periodic = dom.periodic();
     let ext = flags.dims.extent();
-    let seed = set.seed;
     const CHUNK: usize = 2048;
-    let respawned: usize = set
+    // 1. Move every tracer; mark the lost ones with a NaN speed.
+    let lost_per_chunk: Vec<usize> = set
         .pos
         .par_chunks_mut(CHUNK)
         .zip(set.speed.par_chunks_mut(CHUNK))
-        .zip(set.respawns.par_chunks_mut(CHUNK))
-        .enumerate()
-        .map(|(c, ((ps, ss), rs))| {
+        .map(|(ps, ss)| {
             let mut lost = 0usize;
-            for (o, ((p, s), r)) in ps.iter_mut().zip(ss.iter_mut()).zip(rs.iter_mut()).enumerate() {
+            for (p, s) in ps.iter_mut().zip(ss.iter_mut()) {
                 let x0 = *p;
                 let mut x = rk_step(vel, x0, dt, periodic, params.integrator);
                 let dist2: f32 = (0..3).map(|a| (x[a] - x0[a]) * (x[a] - x0[a])).sum();
@@ -325,10 +396,7 @@ pub fn advance(
                     }
                 }
                 if dom.is_lost(x) || x.iter().any(|e| !e.is_finite()) {
-                    *r = r.wrapping_add(1);
-                    x = respawn_point(seed, c * CHUNK + o, *r, &params.source, &dom, dt);
-                    let u = sample_velocity(vel, x, periodic);
-                    *s = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+                    *s = f32::NAN;
                     lost += 1;
                 } else {
                     *s = if dt > 0.0 { dist2.sqrt() / dt } else { 0.0 };
@@ -337,7 +405,88 @@ pub fn advance(
             }
             lost
         })
-        .sum();
-    set.total_respawns += respawned as u64;
+        .collect();
+    // 2. Respawn: the k-th lost tracer of this step (index order) uses stream total + k.
+    let respawned: usize = lost_per_chunk.iter().sum();
+    if respawned > 0 {
+        let mut first = Vec::with_capacity(lost_per_chunk.len());
+        let mut acc = set.total_respawns;
+        for &l in &lost_per_chunk {
+            first.push(acc);
+            acc += l as u64;
+        }
+        let seed = set.seed;
+        set.pos
+            .par_chunks_mut(CHUNK)
+            .zip(set.speed.par_chunks_mut(CHUNK))
+            .zip(first.par_iter())
+            .for_each(|((ps, ss), &start)| {
+                let mut k = start;
+                for (p, s) in ps.iter_mut().zip(ss.iter_mut()) {
+                    if s.is_nan() {
+                        *p = respawn_point(seed, k, &params.source, &dom, dt);
+                        let u = sample_velocity_fused(vel, *p, periodic);
+                        *s = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+                        k += 1;
+                    }
+                }
+            });
+        set.total_respawns = acc;
+    }
+    set.steps += 1;
+    // 3. Reorder by cell for locality.
+    if params.sort_every > 0 && set.steps.is_multiple_of(params.sort_every as u64) {
+        sort_by_cell(set, flags);
+    }
     respawned
+}
+
+/// Stable reorder of the tracers by the flat index of their cell.
+pub fn sort_by_cell(set: &mut TracerSet, flags: &CellFlags) {
+    let d = flags.dims;
+    let inv = 1.0 / d.dx;
+    let key = |p: [f32; 3]| -> u32 {
+        let c = [0, 1, 2].map(|a| ((p[a] * inv).max(0.0) as usize).min(d.n[a] - 1));
+        d.cell(c[0], c[1], c[2]) as u32
+    };
+    let mut order: Vec<(u32, u32)> = set
+        .pos
+        .par_iter()
+        .enumerate()
+        .map(|(i, &p)| (key(p), i as u32))
+        .collect();
+    order.par_sort_unstable();
+    set.pos = order.par_iter().map(|&(_, i)| set.pos[i as usize]).collect();
+    set.speed = order.par_iter().map(|&(_, i)| set.speed[i as usize]).collect();
+    set.ids = order.par_iter().map(|&(_, i)| set.ids[i as usize]).collect();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::sample_velocity;
+    #[test]
+    fn fused_sampler_matches_the_grid_sampler() {
+        let d = crate::grid::GridDims::new(7, 5, 6, 0.2);
+        let mut v = MacVelocity::zeros(d);
+        v.fill_with(|a, p| (a as f32 + 1.0) * (3.0 * p[0]).sin() + (2.0 * p[1]).cos() * p[2]);
+        for periodic in [[false; 3], [true, false, true], [true; 3]] {
+            for i in 0..200 {
+                let x = [
+                    (i as f32 * 0.173).rem_euclid(1.6) - 0.1,
+                    (i as f32 * 0.311).rem_euclid(1.2) - 0.1,
+                    (i as f32 * 0.527).rem_euclid(1.4) - 0.1,
+                ];
+                let (a, b) = (sample_velocity(&v, x, periodic), sample_velocity_fused(&v, x, periodic));
+                for c in 0..3 {
+                    assert!(
+                        (a[c] - b[c]).abs() < 1e-5,
+                        "{periodic:?} {x:?} comp {c}: {} vs {}",
+                        a[c],
+                        b[c]
+                    );
+                }
+            }
+        }
+    }
 }

@@ -1,0 +1,124 @@
+//! Lagrangian benchmark: the 64³ smoke-plume scene with 256 fibers × 32 particles (a 16 × 16
+//! carpet of clamped strands rising from the floor) and 100 000 tracers. Prints the median ms
+//! per stage, µs per fiber particle for fibers + coupling (`fiber_forces` + `coupling` +
+//! `fiber_integrate`), µs per tracer, and the full step against the fluid-only step of the same
+//! scene, for both kernels (trilinear, Peskin 4-point) with the implicit fiber integrator (the
+//! explicit one would need hundreds of substeps at this dt; its limit is printed).
+//!
+//! Run: `cargo bench -p fiberflow-core --bench lagrangian` (optionally `-- 32` to pick the size).
+use fiberflow_core::coupling::{DragLaw, Kernel};
+use fiberflow_core::fibers::{FiberIntegrator, FiberMaterial};
+use fiberflow_core::scenes::{smoke_plume, smoke_plume_dt};
+use fiberflow_core::{SimParams, Simulation};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn scene(n: usize, kernel: Kernel, integrator: FiberIntegrator, with_lagrangian: bool) -> Simulation {
+    let mut p: SimParams = smoke_plume(n);
+    p.fibers.gravity = [0.0, -9.81, 0.0];
+    p.fibers.integrator = integrator;
+    if with_lagrangian {
+        p.tracers.count = 100_000;
+    }
+    let mut sim = Simulation::new(p).unwrap();
+    if with_lagrangian {
+        let mat = FiberMaterial {
+            kernel,
+            drag: DragLaw::SlenderBody,
+            ..Default::default()
+        };
+        sim.state
+            .fibers
+            .add_strand_grid(
+                [0.2, 0.02, 0.2],
+                [1.0, 0.0, 0.0],
+                [0.0, 0.0, 1.0],
+                [16, 16],
+                0.6 / 15.0,
+                [0.05, 1.0, 0.0],
+                0.25,
+                32,
+                mat,
+                true,
+            )
+            .unwrap();
+    }
+    sim
+}
+
+fn measure(sim: &mut Simulation, dt: f32, warm: usize, steps: usize) -> (f64, Vec<(&'static str, f64)>) {
+    for _ in 0..warm {
+        sim.step(dt).unwrap();
+    }
+    let mut total = Vec::new();
+    let mut stages: Vec<(&'static str, Vec<f64>)> = Vec::new();
+    for _ in 0..steps {
+        let t0 = std::time::Instant::now();
+        sim.step(dt).unwrap();
+        total.push(t0.elapsed().as_secs_f64() * 1e3);
+        for (name, s) in &sim.timers.last {
+            match stages.iter_mut().find(|(n, _)| n == name) {
+                Some(e) => e.1.push(s * 1e3),
+                None => stages.push((name, vec![s * 1e3])),
+            }
+        }
+    }
+    (median(total), stages.into_iter().map(|(n, v)| (n, median(v))).collect())
+}
+
+/// The explicit integrator's limit `2/ω_max`, `ω_max² = 4k/m + 16·EI/(ℓ³m)`, for the bench fiber.
+fn explicit_limit(sim: &Simulation) -> f32 {
+    let f = &sim.state.fibers;
+    let (mat, l) = (&f.materials[0], f.rest_length[0]);
+    let m = mat.linear_density * l;
+    let w2 = 4.0 * mat.spring_constant(l) / m + 16.0 * mat.bending_stiffness / (l * l * l * m);
+    2.0 / w2.sqrt()
+}
+
+fn main() {
+    let n: usize = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(64);
+    let dt = smoke_plume_dt(n);
+    println!("threads: {}", rayon::current_num_threads());
+    let mut fluid_only = scene(n, Kernel::Trilinear, FiberIntegrator::ImplicitEuler, false);
+    let (fluid_ms, _) = measure(&mut fluid_only, dt, 5, 15);
+    println!("\n== smoke plume {n}³, fluid only: full step median {fluid_ms:.2} ms ==");
+    for (kernel, integrator) in [
+        (Kernel::Trilinear, FiberIntegrator::ImplicitEuler),
+        (Kernel::Peskin4, FiberIntegrator::ImplicitEuler),
+    ] {
+        let mut sim = scene(n, kernel, integrator, true);
+        let particles = sim.state.fibers.particle_count() as f64;
+        let (full, stages) = measure(&mut sim, dt, 5, 15);
+        let get = |name: &str| stages.iter().find(|s| s.0 == name).map_or(0.0, |s| s.1);
+        println!(
+            "\n== {n}³ + {} fibers × 32 particles ({particles} particles) + {} tracers; {kernel:?}, {integrator:?} ==",
+            sim.state.fibers.fiber_count(),
+            sim.state.tracers.len()
+        );
+        println!(
+            "full step           median {full:>9.2} ms  ({:.2}× fluid-only)",
+            full / fluid_ms
+        );
+        for (name, ms) in &stages {
+            println!("  {name:<17} median {ms:>9.3} ms");
+        }
+        let lag = get("fiber_forces") + get("coupling") + get("fiber_integrate");
+        println!(
+            "fibers + coupling   {:.3} µs per fiber particle per step (target ≤ 0.5)",
+            lag * 1e3 / particles
+        );
+        println!(
+            "tracers             {:.4} µs per tracer per step (target ≤ 0.05)",
+            get("tracers") * 1e3 / sim.state.tracers.len() as f64
+        );
+        println!("max fiber strain    {:.2e}", sim.state.fibers.max_strain());
+        let lim = explicit_limit(&sim);
+        println!(
+            "explicit (symplectic) limit for this fiber: dt < {lim:.2e} s, i.e. {} substeps per fluid step",
+            (dt / lim).ceil()
+        );
+    }
+}
