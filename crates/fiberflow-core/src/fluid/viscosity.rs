@@ -149,18 +149,23 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
     ws.dims = Some(dims);
 }
 
-/// Neighbour index for an unknown-neighbour bit (wrapping on periodic axes).
+/// Signed flat-index offset of the neighbour in direction `dir` of a face at `idx`, wrapping on
+/// periodic axes (only used where the mask says that neighbour is an unknown).
 #[inline]
-fn nbr_index(dims: &GridDims, periodic: [bool; 3], a: usize, idx: [usize; 3], dir: usize) -> usize {
+fn nbr_offset(s: [usize; 3], len: [usize; 3], idx: [usize; 3], dir: usize) -> isize {
     let b = dir / 2;
-    let mut q = idx;
-    let len = if periodic[b] { dims.n[b] } else { dims.face_shape(a)[b] };
-    q[b] = if dir % 2 == 1 {
-        (q[b] + 1) % len
+    let stride = [1, s[0], s[0] * s[1]][b] as isize;
+    if dir % 2 == 1 {
+        if idx[b] + 1 < len[b] {
+            stride
+        } else {
+            -((len[b] - 1) as isize) * stride
+        }
+    } else if idx[b] > 0 {
+        -stride
     } else {
-        (q[b] + len - 1) % len
-    };
-    dims.face(a, q[0], q[1], q[2])
+        (len[b] - 1) as isize * stride
+    }
 }
 
 /// `out = A·x` on unknown faces, 0 elsewhere.
@@ -175,10 +180,14 @@ fn apply(
     out: &mut [f32],
 ) {
     let s = dims.face_shape(a);
+    let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
     out.par_chunks_mut(s[0]).enumerate().for_each(|(row, o)| {
         let j = row % s[1];
         let k = row / s[1];
         let base = row * s[0];
+        // Row-constant offsets for ±y, ±z; x offsets only differ at the row ends.
+        let oy = [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)];
+        let oz = [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)];
         for (i, oi) in o.iter_mut().enumerate() {
             let f = base + i;
             let m = mask[f];
@@ -186,11 +195,25 @@ fn apply(
                 *oi = 0.0;
                 continue;
             }
+            let at = |off: isize| x[(f as isize + off) as usize];
             let mut sum = 0.0f32;
-            for dir in 0..6 {
-                if m & (1 << dir) != 0 {
-                    sum += x[nbr_index(dims, periodic, a, [i, j, k], dir)];
-                }
+            if m & 1 != 0 {
+                sum += at(nbr_offset(s, len, [i, j, k], 0));
+            }
+            if m & 2 != 0 {
+                sum += at(nbr_offset(s, len, [i, j, k], 1));
+            }
+            if m & 4 != 0 {
+                sum += at(oy[0]);
+            }
+            if m & 8 != 0 {
+                sum += at(oy[1]);
+            }
+            if m & 16 != 0 {
+                sum += at(oz[0]);
+            }
+            if m & 32 != 0 {
+                sum += at(oz[1]);
             }
             *oi = (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum;
         }
