@@ -6,6 +6,7 @@
 //! Pressure is in Pa. Solvers ([`PressureSolver`]): multigrid-preconditioned CG (default), CG with
 //! a simple preconditioner, and the original system's Gauss–Seidel/SOR relaxation.
 
+mod mgpcg;
 mod pcg;
 mod poisson;
 mod relaxation;
@@ -13,6 +14,7 @@ mod relaxation;
 use crate::error::{invalid, SimResult};
 use crate::fluid::boundary::sync_periodic;
 use crate::grid::{CellFlags, DomainBoundaries, FaceMasks, GridDims, MacVelocity};
+use mgpcg::Hierarchy;
 use pcg::CgVectors;
 use poisson::{dot, jacobi, Level, NullSpace, FLUID};
 use rayon::prelude::*;
@@ -70,6 +72,7 @@ pub struct SolveStats {
 pub struct PressureWorkspace {
     dims: GridDims,
     fine: Level,
+    mg: Hierarchy,
     null: NullSpace,
     /// The pressure iterate in f64: f32 storage would put a floor of ~ε·N²/π² under the
     /// relative residual of smooth pressures (hydrostatic-like fields at 128³: ~1e-4).
@@ -96,10 +99,12 @@ impl PressureWorkspace {
         let dims = flags.dims;
         let fine = Level::fine(flags, masks, bc);
         let null = NullSpace::find(&fine);
+        let mg = Hierarchy::new(&fine);
         let n = dims.cells();
         Self {
             dims,
             fine,
+            mg,
             null,
             x: vec![0.0; n],
             r: vec![0.0; n],
@@ -112,6 +117,7 @@ impl PressureWorkspace {
     pub fn bytes(&self) -> usize {
         let v = [&self.r, &self.d, &self.q, &self.z];
         self.fine.bytes()
+            + self.mg.bytes()
             + self.null.bytes()
             + 8 * self.x.capacity()
             + v.iter().map(|v| 4 * v.capacity()).sum::<usize>()
@@ -172,6 +178,7 @@ pub fn project(
     let scale = (density as f64 * dx as f64 / dt as f64) as f32;
     let PressureWorkspace {
         fine,
+        mg,
         null,
         x,
         r,
@@ -212,10 +219,16 @@ pub fn project(
         let vel = &*vel;
         let true_residual = |x: &[f64], out: &mut [f32]| residual_from_velocity(vel, fine, scale, null, &means, x, out);
         match params.solver {
-            PressureSolver::Pcg | PressureSolver::Mgpcg => {
+            PressureSolver::Pcg => {
                 let v = CgVectors { r, d, q, z };
                 pcg::solve(fine, null, x, v, true_residual, bnorm, tol, cap, |r, z, _| {
                     jacobi(fine, r, z);
+                })
+            }
+            PressureSolver::Mgpcg => {
+                let v = CgVectors { r, d, q, z };
+                pcg::solve(fine, null, x, v, true_residual, bnorm, tol, cap, |r, z, s| {
+                    mg.precondition(fine, r, z, s);
                 })
             }
             PressureSolver::Relaxation => relaxation::solve(

@@ -41,6 +41,8 @@ pub(crate) struct Level {
     pub periodic: [bool; 3],
     /// Domain side `(axis, side)` is an outflow face (Dirichlet ghost 0).
     pub dirichlet: [[bool; 2]; 3],
+    /// Cell size per axis in fine cells (1 on the fine level).
+    pub h: [f32; 3],
     /// Operator weight per axis (`c_a` in the module docs).
     pub c: [f32; 3],
     /// `1/diag` for every combination of the six open-face bits (0 where the diagonal is 0).
@@ -121,7 +123,16 @@ impl Level {
         Self::with_mask(n, periodic, dirichlet, [1.0; 3], mask)
     }
 
-    fn with_mask(n: [usize; 3], periodic: [bool; 3], dirichlet: [[bool; 2]; 3], c: [f32; 3], mask: Vec<u8>) -> Self {
+    /// A level of `n` cells of size `h` (fine cells) with the given cell bytes.
+    pub fn with_mask(
+        n: [usize; 3],
+        periodic: [bool; 3],
+        dirichlet: [[bool; 2]; 3],
+        h: [f32; 3],
+        mask: Vec<u8>,
+    ) -> Self {
+        let vol = h[0] * h[1] * h[2];
+        let c = [vol / (h[0] * h[0]), vol / (h[1] * h[1]), vol / (h[2] * h[2])];
         let mut inv_diag = [0.0f32; 64];
         for (m, v) in inv_diag.iter_mut().enumerate() {
             let m = m as u8;
@@ -139,6 +150,7 @@ impl Level {
             n,
             periodic,
             dirichlet,
+            h,
             c,
             inv_diag,
             mask,
@@ -251,17 +263,6 @@ impl Level {
         }
         let l = n0 - 1;
         f(l, mrow[l], cell(l, row[l - 1], edge_r(l)));
-    }
-
-    /// `out = A x`.
-    pub fn apply(&self, x: &[f32], out: &mut [f32]) {
-        let (n0, n1) = (self.n[0], self.n[1]);
-        out.par_chunks_mut(self.slab()).enumerate().for_each(|(k, o)| {
-            for j in 0..n1 {
-                let ob = &mut o[n0 * j..n0 * (j + 1)];
-                self.for_row_ax(x, j, k, |i, _, ax| ob[i] = ax);
-            }
-        });
     }
 
     /// `out = A x` and returns `x·out` (deterministic).
