@@ -17,7 +17,7 @@ use fiberflow_core::grid::GridDims;
 use fiberflow_core::{SimParams, Simulation};
 
 fn thrown_fibers(kernel: Kernel, drag: DragLaw, integration: DragIntegration) -> (f64, f64, f64) {
-    let mut p = SimParams::new(GridDims::new(16, 16, 16, 1.0 / 16.0));
+    let mut p = SimParams::new(GridDims::new(12, 12, 12, 1.0 / 12.0));
     p.boundaries = common::periodic_all();
     p.fluid.density = 1.0;
     p.fluid.viscosity = 1e-3;

@@ -14,6 +14,18 @@
 //!   when no external force acts.
 //! - [`FiberIntegrator::SymplecticEuler`]: `v += J/m` once, then per substep `v += h·f/m`,
 //!   `x += h·v` with forces (damping included) re-evaluated at each substep.
+//!
+//! # Stability limits (measured, `tests/fibers_stability.rs`, `benches/lagrangian.rs`)
+//! - Symplectic Euler: stable for `h < 2/ω_max`, `ω_max² = 4k/m + 16·EI/(ℓ³m)`: bounded at
+//!   0.8× that limit, blown up at 1.25×. For stiff fibers this is tiny: a human-hair-like fiber
+//!   (E = 4 GPa, a = 50 µm, ℓ = 3 mm) has `2/ω_max ≈ 2 µs`; the default material at ℓ = 8 mm,
+//!   `1.8e-5 s` (≈ 870 substeps per 64³ fluid step).
+//! - Implicit Euler: no limit found. The hair-like fiber hanging from a sinusoidally driven,
+//!   clamped root stays finite with strain < 0.5% for every dt from 1e-5 s to 0.2 s; the
+//!   catenary and cantilever relax at dt = 0.05 s and 0.02 s (ω·dt up to ~10⁴). The price is
+//!   numerical damping of modes with ω·dt ≳ 1 (backward Euler), which for fibers in a viscous
+//!   fluid is physically harmless; the first-order splitting of drag and elastics is likewise
+//!   stable since each part is.
 
 use super::banded::Banded;
 use super::forces::{fiber_forces_local, FiberEnvironment};
