@@ -11,9 +11,10 @@ use fiberflow_core::fibers::{FiberIntegrator, FiberMaterial};
 use fiberflow_core::scenes::{smoke_plume, smoke_plume_dt};
 use fiberflow_core::{SimParams, Simulation};
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// `(median, min)`: on a shared machine the minimum is the better estimate of the unloaded time.
+fn median(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[v.len() / 2]
+    (v[v.len() / 2], v[0])
 }
 
 fn scene(n: usize, kernel: Kernel, integrator: FiberIntegrator, with_lagrangian: bool) -> Simulation {
@@ -49,7 +50,7 @@ fn scene(n: usize, kernel: Kernel, integrator: FiberIntegrator, with_lagrangian:
     sim
 }
 
-fn measure(sim: &mut Simulation, dt: f32, warm: usize, steps: usize) -> (f64, Vec<(&'static str, f64)>) {
+fn measure(sim: &mut Simulation, dt: f32, warm: usize, steps: usize) -> ((f64, f64), Vec<(&'static str, (f64, f64))>) {
     for _ in 0..warm {
         sim.step(dt).unwrap();
     }
@@ -84,7 +85,10 @@ fn main() {
     println!("threads: {}", rayon::current_num_threads());
     let mut fluid_only = scene(n, Kernel::Trilinear, FiberIntegrator::ImplicitEuler, false);
     let (fluid_ms, _) = measure(&mut fluid_only, dt, 5, 15);
-    println!("\n== smoke plume {n}³, fluid only: full step median {fluid_ms:.2} ms ==");
+    println!(
+        "\n== smoke plume {n}³, fluid only: full step median {:.2} ms (min {:.2}) ==",
+        fluid_ms.0, fluid_ms.1
+    );
     for (kernel, integrator) in [
         (Kernel::Trilinear, FiberIntegrator::ImplicitEuler),
         (Kernel::Peskin4, FiberIntegrator::ImplicitEuler),
@@ -92,7 +96,7 @@ fn main() {
         let mut sim = scene(n, kernel, integrator, true);
         let particles = sim.state.fibers.particle_count() as f64;
         let (full, stages) = measure(&mut sim, dt, 5, 15);
-        let get = |name: &str| stages.iter().find(|s| s.0 == name).map_or(0.0, |s| s.1);
+        let get = |name: &str| stages.iter().find(|s| s.0 == name).map_or((0.0, 0.0), |s| s.1);
         println!(
             "\n== {n}³ + {} fibers × 32 particles ({particles} particles) + {} tracers; {kernel:?}, {integrator:?} ==",
             sim.state.fibers.fiber_count(),
