@@ -12,7 +12,7 @@ use fiberflow_core::scenes::{smoke_plume, smoke_plume_dt};
 use fiberflow_core::{SimParams, Simulation};
 
 /// `(median, min)`: on a shared machine the minimum is the better estimate of the unloaded time.
-fn median(mut v: Vec<f64>) -> (f64, f64) {
+fn median(mut v: Vec<f64>) -> Stat {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     (v[v.len() / 2], v[0])
 }
@@ -50,7 +50,10 @@ fn scene(n: usize, kernel: Kernel, integrator: FiberIntegrator, with_lagrangian:
     sim
 }
 
-fn measure(sim: &mut Simulation, dt: f32, warm: usize, steps: usize) -> ((f64, f64), Vec<(&'static str, (f64, f64))>) {
+/// `(median, min)` in ms.
+type Stat = (f64, f64);
+
+fn measure(sim: &mut Simulation, dt: f32, warm: usize, steps: usize) -> (Stat, Vec<(&'static str, Stat)>) {
     for _ in 0..warm {
         sim.step(dt).unwrap();
     }
@@ -103,20 +106,31 @@ fn main() {
             sim.state.tracers.len()
         );
         println!(
-            "full step           median {full:>9.2} ms  ({:.2}× fluid-only)",
-            full / fluid_ms
+            "full step           median {:>9.2} ms (min {:>9.2})  ratio to fluid-only: median {:.2}×, min {:.2}×",
+            full.0,
+            full.1,
+            full.0 / fluid_ms.0,
+            full.1 / fluid_ms.1
         );
         for (name, ms) in &stages {
-            println!("  {name:<17} median {ms:>9.3} ms");
+            println!("  {name:<17} median {:>9.3} ms (min {:>9.3})", ms.0, ms.1);
         }
-        let lag = get("fiber_forces") + get("coupling") + get("fiber_integrate");
-        println!(
-            "fibers + coupling   {:.3} µs per fiber particle per step (target ≤ 0.5)",
-            lag * 1e3 / particles
+        let (a, b, c, t) = (
+            get("fiber_forces"),
+            get("coupling"),
+            get("fiber_integrate"),
+            get("tracers"),
         );
         println!(
-            "tracers             {:.4} µs per tracer per step (target ≤ 0.05)",
-            get("tracers") * 1e3 / sim.state.tracers.len() as f64
+            "fibers + coupling   {:.3} µs per fiber particle per step, min {:.3} (target ≤ 0.5)",
+            (a.0 + b.0 + c.0) * 1e3 / particles,
+            (a.1 + b.1 + c.1) * 1e3 / particles
+        );
+        let nt = sim.state.tracers.len() as f64;
+        println!(
+            "tracers             {:.4} µs per tracer per step, min {:.4} (target ≤ 0.05)",
+            t.0 * 1e3 / nt,
+            t.1 * 1e3 / nt
         );
         println!("max fiber strain    {:.2e}", sim.state.fibers.max_strain());
         let lim = explicit_limit(&sim);
