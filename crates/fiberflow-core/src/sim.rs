@@ -248,6 +248,12 @@ impl Simulation {
                 dt,
             )
         });
+        let half_pressure = params.fluid.splitting == fluid::Splitting::HalfPressure && fl.pressure_usable(dt);
+        if half_pressure {
+            timers.time("pressure_predictor", || {
+                fluid::forces::pressure_predictor(&mut fl.vel, &mut fl.pressure, geometry, params.fluid.density, dt)
+            });
+        }
         timers.time("advection", || {
             fluid::advect::advect(
                 &mut fl.vel,
@@ -285,7 +291,14 @@ impl Simulation {
                 &params.fluid.pressure,
                 &mut workspace.pressure,
             )
+            .inspect(|_| {
+                if half_pressure {
+                    // The projection solved for the second half of the step's pressure impulse.
+                    fl.pressure.iter_mut().for_each(|p| *p *= 2.0);
+                }
+            })
         })?;
+        fl.record_projection(dt);
         check_finite(&fl.vel, params.blowup_speed, "pressure", step)?;
         timers
             .time("fiber_integrate", || {

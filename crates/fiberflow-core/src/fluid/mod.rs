@@ -34,6 +34,19 @@ pub struct FluidParams {
     pub pressure: PressureParams,
     /// Implicit viscosity solve.
     pub viscosity_solver: ViscosityParams,
+    /// How pressure and advection are split. Default `HalfPressure` (second order).
+    pub splitting: Splitting,
+}
+
+/// Operator splitting of the pressure and the advection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Splitting {
+    /// Chorin's projection: advect, then project (first order in time; the original system's).
+    Chorin,
+    /// Advect the velocity corrected by half of the previous pressure impulse, then project
+    /// (second order in time; see [`forces::pressure_predictor`]).
+    #[default]
+    HalfPressure,
 }
 
 impl Default for FluidParams {
@@ -45,6 +58,7 @@ impl Default for FluidParams {
             advection: AdvectionScheme::default(),
             pressure: PressureParams::default(),
             viscosity_solver: ViscosityParams::default(),
+            splitting: Splitting::default(),
         }
     }
 }
@@ -59,6 +73,13 @@ pub struct FluidState {
     /// Force-density accumulator on faces (m/s²): coupling and users add to it; the body-force
     /// stage applies it and clears it.
     pub force: MacVelocity,
+    /// Time step (s) of the projection that produced `pressure`; 0 when there is none.
+    #[serde(default)]
+    pub pressure_dt: f32,
+    /// Consecutive steps of similar dt since the velocity was last set from outside the solver;
+    /// the second-order splitting trusts `pressure` only from the second such step on.
+    #[serde(default)]
+    pub pressure_steps: u32,
 }
 
 impl FluidState {
@@ -67,7 +88,26 @@ impl FluidState {
             vel: MacVelocity::zeros(dims),
             pressure: vec![0.0; dims.cells()],
             force: MacVelocity::zeros(dims),
+            pressure_dt: 0.0,
+            pressure_steps: 0,
         }
+    }
+    /// Call after editing `vel` directly: the stored pressure no longer describes the flow, so
+    /// the second-order splitting restarts from plain projection steps.
+    pub fn velocity_changed(&mut self) {
+        self.pressure_dt = 0.0;
+        self.pressure_steps = 0;
+    }
+    /// Whether the stored pressure can serve the second-order splitting at time step `dt`:
+    /// it must come from at least two earlier steps of similar size (within 1.5×).
+    pub fn pressure_usable(&self, dt: f32) -> bool {
+        self.pressure_steps >= 2 && self.pressure_dt > 0.0 && (dt / self.pressure_dt - 1.0).abs() < 0.5
+    }
+    /// Record a completed projection at time step `dt`.
+    pub fn record_projection(&mut self, dt: f32) {
+        let similar = self.pressure_dt > 0.0 && (dt / self.pressure_dt - 1.0).abs() < 0.5;
+        self.pressure_steps = if similar { self.pressure_steps.saturating_add(1) } else { 1 };
+        self.pressure_dt = dt;
     }
     pub fn bytes(&self) -> usize {
         4 * (self.vel.c.iter().map(Vec::len).sum::<usize>() * 2 + self.pressure.len())

@@ -213,11 +213,24 @@ pub fn project(
         .zip(pressure.par_iter())
         .for_each(|(x, &p)| *x = p as f64);
     null.remove_mean(fine, x);
-    let tol = params.tolerance;
+    // Round-off floor: f32 velocities carry flux errors of ~1e-7·max|u| per cell, so a residual
+    // below `FLOOR·scale·max|u|·√N` (an RMS divergence of FLOOR·max|u|/dx) is unreachable and
+    // chasing it only amplifies round-off. The relative tolerance applies above that floor.
+    const FLOOR: f64 = 1e-6;
+    let floor = FLOOR * scale as f64 * vel.max_abs() as f64 * (fine.cells() as f64).sqrt();
+    if bnorm <= floor {
+        return Ok(SolveStats { iterations: 0, residual: bnorm / floor * FLOOR, converged: true });
+    }
+    let tol = params.tolerance.max(floor / bnorm);
     let cap = params.max_iterations.max(1);
     let stats = {
         let vel = &*vel;
         let true_residual = |x: &[f64], out: &mut [f32]| residual_from_velocity(vel, fine, scale, null, &means, x, out);
+        // A warm start worse than zero (e.g. the pressure of an impulsive projection at a much
+        // smaller dt) is dropped: starting from it would only cost accuracy and iterations.
+        if true_residual(x, r) > bnorm * bnorm {
+            x.par_iter_mut().for_each(|v| *v = 0.0);
+        }
         match params.solver {
             PressureSolver::Pcg => {
                 let v = CgVectors { r, d, q, z };
@@ -322,7 +335,15 @@ fn divergence_rhs(vel: &MacVelocity, level: &Level, scale: f32, b: &mut [f32]) {
 
 /// `u −= k·(p_hi − p_lo)` on every non-fixed face (`k = dt/(ρ dx)`); ghosts outside an open face
 /// hold 0 Pa, periodic axes wrap.
-fn apply_gradient(vel: &mut MacVelocity, p: &[f64], masks: &FaceMasks, bc: &DomainBoundaries, k: f64) {
+/// `u −= k·(p_hi − p_lo)` on every non-fixed face (`k = dt/(ρ·dx)` for a pressure in Pa); outside an
+/// open face the pressure is 0, periodic axes wrap.
+pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
+    vel: &mut MacVelocity,
+    p: &[T],
+    masks: &FaceMasks,
+    bc: &DomainBoundaries,
+    k: f64,
+) {
     let d = vel.dims;
     let n = d.n;
     let periodic = bc.periodic_axes();
@@ -342,7 +363,7 @@ fn apply_gradient(vel: &mut MacVelocity, p: &[f64], masks: &FaceMasks, bc: &Doma
                     }
                     let idx = [i, j, kk];
                     let f = idx[axis];
-                    let cell = |c: [usize; 3]| p[d.cell(c[0], c[1], c[2])];
+                    let cell = |c: [usize; 3]| -> f64 { p[d.cell(c[0], c[1], c[2])].into() };
                     let mut lo = idx;
                     let mut hi = idx;
                     let p_lo = if f > 0 {
