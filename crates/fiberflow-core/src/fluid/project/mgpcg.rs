@@ -22,7 +22,7 @@ use super::poisson::{bit, Level, FLUID};
 use rayon::prelude::*;
 
 /// Gauss–Seidel sweeps before (and after) each coarse correction.
-const NU: usize = 2;
+const NU: usize = 1;
 
 /// 1-D prolongation weights from a coarse axis onto a fine axis and their transpose.
 #[derive(Debug, Clone)]
@@ -90,9 +90,12 @@ impl Axis {
 struct Coarse {
     level: Level,
     axes: [Axis; 3],
-    x: Vec<f32>,
+    /// `x` then `res`, each `cells` long; before the level's own smoothing both are free and
+    /// serve the restriction as one buffer of per-fine-slab planes.
+    xr: Vec<f32>,
     b: Vec<f32>,
-    res: Vec<f32>,
+    /// One coarse-x row per fine slab: the prolongation's yz-interpolated row.
+    rows: Vec<f32>,
 }
 
 /// The coarse levels below a fine level.
@@ -120,7 +123,7 @@ impl Hierarchy {
     pub fn bytes(&self) -> usize {
         self.levels
             .iter()
-            .map(|c| c.level.bytes() + 4 * (c.x.capacity() + c.b.capacity() + c.res.capacity()))
+            .map(|c| c.level.bytes() + 4 * (c.xr.capacity() + c.b.capacity() + c.rows.capacity()))
             .sum()
     }
 
@@ -194,12 +197,13 @@ fn coarsen(parent: &Level) -> Option<Coarse> {
     let level = Level::with_mask(nc, parent.periodic, parent.dirichlet, h, mask);
     let axes = std::array::from_fn(|a| Axis::new(n[a], factor[a], parent.periodic[a], parent.dirichlet[a]));
     let cells = level.cells();
+    debug_assert!(nc[0] * nc[1] * n[2] <= 2 * cells);
     Some(Coarse {
         level,
         axes,
-        x: vec![0.0; cells],
+        xr: vec![0.0; 2 * cells],
         b: vec![0.0; cells],
-        res: vec![0.0; cells],
+        rows: vec![0.0; nc[0] * n[2]],
     })
 }
 
@@ -224,9 +228,11 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [
                 level.sweep_pair(x, b, true, 1.0);
             }
             level.residual(x, b, res);
-            restrict(&next.axes, level, res, &next.level, &mut next.b);
-            vcycle(&next.level, &next.b, &mut next.x, &mut next.res, tail);
-            prolong_add(&next.axes, level, &next.x, &next.level, x);
+            let cells = next.level.cells();
+            restrict(&next.axes, level, res, &next.level, &mut next.xr, &mut next.b);
+            let (cx, cres) = next.xr.split_at_mut(cells);
+            vcycle(&next.level, &next.b, cx, cres, tail);
+            prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
             for _ in 0..NU {
                 level.sweep_pair(x, b, false, 1.0);
             }
@@ -234,70 +240,149 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [
     }
 }
 
-/// `bc = R res` (`R = Pᵀ`, tensor product of the 1-D tables).
-fn restrict(axes: &[Axis; 3], fine: &Level, res: &[f32], coarse: &Level, bc: &mut [f32]) {
-    let [n0, n1, _] = fine.n;
+/// `bc = R res` (`R = Pᵀ`, tensor product of the 1-D tables), separably: first every fine slab is
+/// restricted in x and y into a plane of `planes`, then the planes are combined along z.
+fn restrict(axes: &[Axis; 3], fine: &Level, res: &[f32], coarse: &Level, planes: &mut [f32], bc: &mut [f32]) {
+    let [n0, n1, n2] = fine.n;
     let [c0, c1, _] = coarse.n;
-    bc.par_chunks_mut(c0 * c1).enumerate().for_each(|(kc, out)| {
-        let rz = &axes[2].r[kc];
-        for jc in 0..c1 {
-            let ry = &axes[1].r[jc];
-            for ic in 0..c0 {
-                let o = ic + c0 * jc;
-                if coarse.mask[kc * c0 * c1 + o] & FLUID == 0 {
-                    out[o] = 0.0;
+    let plane = c0 * c1;
+    let planes = &mut planes[..plane * n2];
+    planes.par_chunks_mut(plane).enumerate().for_each(|(k, out)| {
+        let slab = &res[n0 * n1 * k..n0 * n1 * (k + 1)];
+        for (jc, orow) in out.chunks_exact_mut(c0).enumerate() {
+            orow.fill(0.0);
+            for &(fj, wy) in &axes[1].r[jc] {
+                if wy == 0.0 {
                     continue;
                 }
-                let rx = &axes[0].r[ic];
-                let mut s = 0.0f32;
-                for &(fk, wz) in rz {
-                    if wz == 0.0 {
-                        continue;
-                    }
-                    let mut sy = 0.0f32;
-                    for &(fj, wy) in ry {
-                        if wy == 0.0 {
-                            continue;
-                        }
-                        let row = &res[n0 * (fj as usize + n1 * fk as usize)..];
-                        let sx = rx[0].1 * row[rx[0].0 as usize]
-                            + rx[1].1 * row[rx[1].0 as usize]
-                            + rx[2].1 * row[rx[2].0 as usize]
-                            + rx[3].1 * row[rx[3].0 as usize];
-                        sy += wy * sx;
-                    }
-                    s += wz * sy;
+                let row = &slab[n0 * fj as usize..n0 * (fj as usize + 1)];
+                for (o, rx) in orow.iter_mut().zip(&axes[0].r) {
+                    let sx = rx[0].1 * row[rx[0].0 as usize]
+                        + rx[1].1 * row[rx[1].0 as usize]
+                        + rx[2].1 * row[rx[2].0 as usize]
+                        + rx[3].1 * row[rx[3].0 as usize];
+                    *o += wy * sx;
                 }
-                out[o] = s;
+            }
+        }
+    });
+    let planes = &*planes;
+    bc.par_chunks_mut(plane).enumerate().for_each(|(kc, out)| {
+        out.fill(0.0);
+        for &(fk, wz) in &axes[2].r[kc] {
+            if wz == 0.0 {
+                continue;
+            }
+            let src = &planes[plane * fk as usize..plane * (fk as usize + 1)];
+            for (o, &v) in out.iter_mut().zip(src) {
+                *o += wz * v;
+            }
+        }
+        let m = &coarse.mask[plane * kc..plane * (kc + 1)];
+        for (o, &m) in out.iter_mut().zip(m) {
+            if m & FLUID == 0 {
+                *o = 0.0;
             }
         }
     });
 }
 
-/// `x += P xc` on fluid cells.
-fn prolong_add(axes: &[Axis; 3], fine: &Level, xc: &[f32], coarse: &Level, x: &mut [f32]) {
+/// `x += P xc` on fluid cells: per fine row, the coarse rows are first interpolated in y and z
+/// into `rows` (one coarse-x row per fine slab), then in x.
+fn prolong_add(axes: &[Axis; 3], fine: &Level, xc: &[f32], coarse: &Level, rows: &mut [f32], x: &mut [f32]) {
     let [n0, n1, _] = fine.n;
     let [c0, c1, _] = coarse.n;
-    x.par_chunks_mut(n0 * n1).enumerate().for_each(|(k, out)| {
-        let pz = &axes[2].p[k];
-        for j in 0..n1 {
-            let py = &axes[1].p[j];
-            let base = n0 * (j + n1 * k);
-            for i in 0..n0 {
-                if fine.mask[base + i] & FLUID == 0 {
-                    continue;
+    x.par_chunks_mut(n0 * n1)
+        .zip(rows.par_chunks_mut(c0))
+        .enumerate()
+        .for_each(|(k, (out, tmp))| {
+            let pz = &axes[2].p[k];
+            for j in 0..n1 {
+                let py = &axes[1].p[j];
+                let r = |q: usize| {
+                    let (ck, wz) = pz[q / 2];
+                    let (cj, wy) = py[q % 2];
+                    let b = c0 * (cj as usize + c1 * ck as usize);
+                    (&xc[b..b + c0], wz * wy)
+                };
+                let (r0, w0) = r(0);
+                let (r1, w1) = r(1);
+                let (r2, w2) = r(2);
+                let (r3, w3) = r(3);
+                for i in 0..c0 {
+                    tmp[i] = w0 * r0[i] + w1 * r1[i] + w2 * r2[i] + w3 * r3[i];
                 }
-                let px = &axes[0].p[i];
-                let mut s = 0.0f32;
-                for &(ck, wz) in pz {
-                    for &(cj, wy) in py {
-                        let row = &xc[c0 * (cj as usize + c1 * ck as usize)..];
-                        let sx = px[0].1 * row[px[0].0 as usize] + px[1].1 * row[px[1].0 as usize];
-                        s += wz * wy * sx;
+                let base = n0 * (j + n1 * k);
+                let m = &fine.mask[base..base + n0];
+                let o = &mut out[n0 * j..n0 * (j + 1)];
+                for ((o, px), &m) in o.iter_mut().zip(&axes[0].p).zip(m) {
+                    let v = px[0].1 * tmp[px[0].0 as usize] + px[1].1 * tmp[px[1].0 as usize];
+                    if m & FLUID != 0 {
+                        *o += v;
                     }
                 }
-                out[i + n0 * j] += s;
             }
+        });
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::grid::{CellFlags, DomainBoundaries, FaceMasks, GridDims};
+    use std::time::Instant;
+
+    /// CPU time of all threads of this process (ns), from /proc/self/task/*/schedstat.
+    fn cpu_ns() -> u64 {
+        std::fs::read_dir("/proc/self/task")
+            .unwrap()
+            .filter_map(|e| std::fs::read_to_string(e.ok()?.path().join("schedstat")).ok())
+            .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+            .sum()
+    }
+
+    /// Best wall ms of 7 runs, and CPU ms per run divided by the thread count.
+    fn best(mut f: impl FnMut()) -> String {
+        let mut b = f64::MAX;
+        let c0 = cpu_ns();
+        for _ in 0..7 {
+            let t = Instant::now();
+            f();
+            b = b.min(t.elapsed().as_secs_f64() * 1e3);
         }
-    });
+        let cpu = (cpu_ns() - c0) as f64 / 7.0 / 1e6 / rayon::current_num_threads() as f64;
+        format!("wall {b:.2} cpu/threads {cpu:.2}")
+    }
+
+    #[test]
+    #[ignore]
+    fn kernel_timings() {
+        let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
+        let dims = GridDims::new(n, n, n, 1.0);
+        let flags = CellFlags::all_fluid(dims);
+        let bc = DomainBoundaries::closed();
+        let masks = FaceMasks::build(&flags, &bc);
+        let fine = Level::fine(&flags, &masks, &bc);
+        let mut h = Hierarchy::new(&fine);
+        let c = dims.cells();
+        let b: Vec<f32> = (0..c).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
+        let mut x = vec![0.0f32; c];
+        let mut r = vec![0.0f32; c];
+        println!("sweep zero  {} ms", best(|| fine.sweep(&mut x, &b, 0, 1.0, true)));
+        println!("sweep half  {} ms", best(|| fine.sweep(&mut x, &b, 1, 1.0, false)));
+        println!("residual    {} ms", best(|| { fine.residual(&x, &b, &mut r); }));
+        println!("apply_dot   {} ms", best(|| { fine.apply_dot(&x, &mut r); }));
+        let next = &mut h.levels[0];
+        let cells = next.level.cells();
+        println!(
+            "restrict    {} ms",
+            best(|| restrict(&next.axes, &fine, &r, &next.level, &mut next.xr, &mut next.b))
+        );
+        println!(
+            "prolong     {} ms",
+            best(|| prolong_add(&next.axes, &fine, &next.b[..cells], &next.level, &mut next.rows, &mut x))
+        );
+        println!("dot         {} ms", best(|| { super::super::poisson::dot(&x, &r); }));
+        let mut z = vec![0.0f32; c];
+        println!("vcycle      {} ms", best(|| h.precondition(&fine, &b, &mut z, &mut r)));
+    }
 }

@@ -276,12 +276,8 @@ impl Level {
                 for j in 0..n1 {
                     let base = n0 * (j + n1 * k);
                     let ob = &mut o[n0 * j..n0 * (j + 1)];
-                    let mut sr = 0.0f32;
-                    self.for_row_ax(x, j, k, |i, _, ax| {
-                        ob[i] = ax;
-                        sr += ax * x[base + i];
-                    });
-                    s += sr as f64;
+                    self.for_row_ax(x, j, k, |i, _, ax| ob[i] = ax);
+                    s += dot_lanes(ob, &x[base..base + n0]);
                 }
                 s
             })
@@ -301,13 +297,8 @@ impl Level {
                     let base = n0 * (j + n1 * k);
                     let ob = &mut o[n0 * j..n0 * (j + 1)];
                     let br = &b[base..base + n0];
-                    let mut sr = 0.0f64;
-                    self.for_row_ax(x, j, k, |i, m, ax| {
-                        let r = if m != 0 { br[i] - ax } else { 0.0 };
-                        ob[i] = r;
-                        sr += (r as f64) * (r as f64);
-                    });
-                    s += sr;
+                    self.for_row_ax(x, j, k, |i, m, ax| ob[i] = if m != 0 { br[i] - ax } else { 0.0 });
+                    s += dot_lanes(ob, ob);
                 }
                 s
             })
@@ -362,47 +353,58 @@ impl Level {
     unsafe fn sweep_slab(&self, ptr: SharedMut, b: &[f32], k: usize, color: usize, omega: f32) {
         let (n0, n1) = (self.n[0], self.n[1]);
         let p = ptr.0;
-        let c = self.c;
+        let [cx, cy, cz] = self.c;
         let px = self.periodic[0];
-        let zero = 0.0f32;
+        let zeros = self.zeros.as_ptr();
+        let gs = omega == 1.0;
         for j in 0..n1 {
             let base = n0 * (j + n1 * k);
-            let rows = self.nbr_rows(j, k);
-            let rp = rows.map(|o| o.map_or(std::ptr::null::<f32>(), |b| p.add(b) as *const f32));
-            let rd = |r: *const f32, i: usize| if r.is_null() { zero } else { *r.add(i) };
-            let start = (j + k + color) % 2;
-            let mut i = start;
-            while i < n0 {
-                let m = self.mask[base + i];
+            let [ym, yp, zm, zp] = self
+                .nbr_rows(j, k)
+                .map(|o| o.map_or(zeros, |b| p.add(b) as *const f32));
+            let xrow = p.add(base);
+            let mrow = &self.mask[base..base + n0];
+            let brow = &b[base..base + n0];
+            let update = |i: usize, xl: f32, xr: f32| {
+                let m = mrow[i];
                 let inv = self.inv_diag[(m & FACES) as usize];
-                let at = base + i;
-                if inv == 0.0 {
-                    *p.add(at) = 0.0;
-                    i += 2;
-                    continue;
-                }
-                let xl = if i > 0 {
-                    *p.add(at - 1)
-                } else if px {
-                    *p.add(base + n0 - 1)
-                } else {
-                    0.0
-                };
-                let xr = if i + 1 < n0 {
-                    *p.add(at + 1)
-                } else if px {
-                    *p.add(base)
-                } else {
-                    0.0
-                };
                 let t = |bb: u8, v: f32| if m & bb != 0 { v } else { 0.0 };
-                let s = c[0] * (t(1, xl) + t(2, xr))
-                    + c[1] * (t(4, rd(rp[0], i)) + t(8, rd(rp[1], i)))
-                    + c[2] * (t(16, rd(rp[2], i)) + t(32, rd(rp[3], i)));
-                let gs = (b[at] + s) * inv;
-                let old = *p.add(at);
-                *p.add(at) = old + omega * (gs - old);
+                let s = cx * (t(1, xl) + t(2, xr))
+                    + cy * (t(4, *ym.add(i)) + t(8, *yp.add(i)))
+                    + cz * (t(16, *zm.add(i)) + t(32, *zp.add(i)));
+                let new = (brow[i] + s) * inv;
+                let v = if gs {
+                    new
+                } else if inv == 0.0 {
+                    0.0
+                } else {
+                    let old = *xrow.add(i);
+                    old + omega * (new - old)
+                };
+                *xrow.add(i) = v;
+            };
+            let edge_l = if px { *xrow.add(n0 - 1) } else { 0.0 };
+            let edge_r = if px { *xrow } else { 0.0 };
+            let mut i = (j + k + color) % 2;
+            if n0 == 1 {
+                if i == 0 {
+                    update(0, edge_l, edge_r);
+                }
+                continue;
+            }
+            if i == 0 {
+                update(0, edge_l, *xrow.add(1));
+                i = 2;
+            }
+            while i + 1 < n0 {
+                update(i, *xrow.add(i - 1), *xrow.add(i + 1));
                 i += 2;
+            }
+            if i == n0 - 1 {
+                // The wrapped neighbour x[0] may have been updated in this pass (odd periodic
+                // rows only, then it is of this colour): re-read it.
+                let r = if px { *xrow } else { 0.0 };
+                update(i, *xrow.add(i - 1), r);
             }
         }
     }
@@ -454,12 +456,31 @@ impl Level {
     }
 }
 
+/// `Σ a_i b_i` in f64 with four independent accumulators (a fixed order: deterministic).
+#[inline]
+pub(crate) fn dot_lanes(a: &[f32], b: &[f32]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] as f64 * y[l] as f64;
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += *x as f64 * *y as f64;
+    }
+    s
+}
+
 /// `a·b` (deterministic).
 pub(crate) fn dot(a: &[f32], b: &[f32]) -> f64 {
     let partial: Vec<f64> = a
         .par_chunks(CHUNK)
         .zip(b.par_chunks(CHUNK))
-        .map(|(x, y)| x.iter().zip(y).map(|(&p, &q)| (p as f64) * (q as f64)).sum::<f64>())
+        .map(|(x, y)| dot_lanes(x, y))
         .collect();
     partial.iter().sum()
 }
@@ -472,13 +493,13 @@ pub(crate) fn cg_update(x: &mut [f64], r: &mut [f32], d: &[f32], q: &[f32], alph
         .zip(r.par_chunks_mut(CHUNK))
         .zip(d.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)))
         .map(|((x, r), (d, q))| {
-            let mut s = 0.0f64;
-            for i in 0..x.len() {
-                x[i] += alpha * d[i] as f64;
-                r[i] -= a * q[i];
-                s += (r[i] as f64) * (r[i] as f64);
+            for (x, &d) in x.iter_mut().zip(d) {
+                *x += alpha * d as f64;
             }
-            s
+            for (r, &q) in r.iter_mut().zip(q) {
+                *r -= a * q;
+            }
+            dot_lanes(r, r)
         })
         .collect();
     partial.iter().sum()
@@ -501,12 +522,10 @@ pub(crate) fn jacobi(level: &Level, r: &[f32], z: &mut [f32]) -> f64 {
         .par_chunks_mut(CHUNK)
         .zip(r.par_chunks(CHUNK).zip(level.mask.par_chunks(CHUNK)))
         .map(|(z, (r, m))| {
-            let mut s = 0.0f64;
             for i in 0..z.len() {
                 z[i] = r[i] * inv[(m[i] & FACES) as usize];
-                s += (z[i] as f64) * (r[i] as f64);
             }
-            s
+            dot_lanes(z, r)
         })
         .collect();
     partial.iter().sum()
