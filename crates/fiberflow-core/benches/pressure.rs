@@ -63,8 +63,9 @@ fn setup(n: usize) -> Setup {
     }
 }
 
-/// A buoyant column (w up to 2 m/s around the axis) plus uniform noise of amplitude `noise`.
-fn field(s: &Setup, seed: u64, noise: f32) -> MacVelocity {
+/// A buoyant column (w up to 2 m/s around the axis) plus uniform noise of amplitude `noise`, plus
+/// (for `change > 0`) a second, fresh noise of amplitude `change`: the next step's field.
+fn field(s: &Setup, seed: u64, noise: f32, change: f32) -> MacVelocity {
     let dims = s.flags.dims;
     let mut vel = MacVelocity::zeros(dims);
     vel.fill_with(|axis, p| {
@@ -75,9 +76,10 @@ fn field(s: &Setup, seed: u64, noise: f32) -> MacVelocity {
         2.0 * (-r2 / 0.02).exp() * (1.0 - p[2])
     });
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng2 = ChaCha8Rng::seed_from_u64(seed + 1000);
     for c in vel.c.iter_mut() {
         for x in c.iter_mut() {
-            *x += noise * rng.gen_range(-1.0f32..1.0);
+            *x += noise * rng.gen_range(-1.0f32..1.0) + change * rng2.gen_range(-1.0f32..1.0);
         }
     }
     boundary::enforce(&mut vel, &s.masks, &s.bc);
@@ -104,6 +106,17 @@ fn solve(
     (stats, t.elapsed().as_secs_f64() * 1e3)
 }
 
+/// CPU time (ms) of all threads of this process so far (Linux; 0 elsewhere).
+fn cpu_ms() -> f64 {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+        return 0.0;
+    };
+    dir.filter_map(|e| std::fs::read_to_string(e.ok()?.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .sum::<f64>()
+        / 1e6
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -124,11 +137,12 @@ fn main() {
         let cells = s.flags.dims.cells() as f64;
         let mut ws = PressureWorkspace::new(&s.flags, &s.masks, &s.bc);
         let bytes_per_cell = ws.bytes() as f64 / cells;
-        let vel = field(&s, 1, 0.5);
+        let vel = field(&s, 1, 0.5, 0.0);
         let reps = if n >= 128 { 5 } else { 11 };
 
         // Cold MGPCG solves.
         let mut times = Vec::new();
+        let cpu0 = cpu_ms();
         let mut cold = SolveStats::default();
         let mut p_cold = vec![0.0f32; s.flags.dims.cells()];
         for _ in 0..reps {
@@ -138,12 +152,13 @@ fn main() {
             cold = st;
             p_cold = p;
         }
+        let cpu_iter_ms = (cpu_ms() - cpu0) / (reps * cold.iterations.max(1)) as f64;
         let solve_ms = median(times);
         let iter_ms = solve_ms / cold.iterations.max(1) as f64;
         let floor_ms = FLOOR_BYTES_PER_CELL * cells / BANDWIDTH * 1e3;
 
-        // Warm start: the same column with fresh small noise (a step's change), from the last pressure.
-        let next = field(&s, 2, 0.05);
+        // Warm start: the same field plus a fresh 2 % change (a step's worth), from the last pressure.
+        let next = field(&s, 1, 0.5, 0.01);
         let mut warm_times = Vec::new();
         let mut warm = SolveStats::default();
         for _ in 0..reps {
@@ -164,12 +179,23 @@ fn main() {
         let per_sweep_ms = probe_ms / probe.iterations.max(1) as f64;
         let sor_cap = ((SOR_BUDGET_S * 1e3 / per_sweep_ms) as usize).clamp(20, 100_000);
         let mut p = vec![0.0f32; s.flags.dims.cells()];
-        let (sor, sor_ms) = solve(&s, &mut ws, &vel, &mut p, PressureSolver::Relaxation, sor_cap.div_ceil(20));
+        let (sor, sor_ms) = solve(
+            &s,
+            &mut ws,
+            &vel,
+            &mut p,
+            PressureSolver::Relaxation,
+            sor_cap.div_ceil(20),
+        );
 
-        println!("\n{n}^3 ({} fluid cells), workspace {bytes_per_cell:.1} bytes/cell", s.flags.fluid_cells());
+        println!(
+            "\n{n}^3 ({} fluid cells), workspace {bytes_per_cell:.1} bytes/cell",
+            s.flags.fluid_cells()
+        );
         println!(
             "  MGPCG cold: {} iterations to {:.1e}, median {solve_ms:.2} ms/solve, {iter_ms:.2} ms/iteration; \
-             floor {floor_ms:.2} ms/iteration (120 B/cell at 11 GB/s), ratio {:.2}",
+             floor {floor_ms:.2} ms/iteration (120 B/cell at 11 GB/s), ratio {:.2}; \
+             CPU time {cpu_iter_ms:.2} ms/iteration summed over threads",
             cold.iterations,
             cold.residual,
             iter_ms / floor_ms

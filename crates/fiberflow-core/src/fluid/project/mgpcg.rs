@@ -344,12 +344,12 @@ mod timing {
     fn best(mut f: impl FnMut()) -> String {
         let mut b = f64::MAX;
         let c0 = cpu_ns();
-        for _ in 0..7 {
+        for _ in 0..21 {
             let t = Instant::now();
             f();
             b = b.min(t.elapsed().as_secs_f64() * 1e3);
         }
-        let cpu = (cpu_ns() - c0) as f64 / 7.0 / 1e6 / rayon::current_num_threads() as f64;
+        let cpu = (cpu_ns() - c0) as f64 / 21.0 / 1e6 / rayon::current_num_threads() as f64;
         format!("wall {b:.2} cpu/threads {cpu:.2}")
     }
 
@@ -369,8 +369,18 @@ mod timing {
         let mut r = vec![0.0f32; c];
         println!("sweep zero  {} ms", best(|| fine.sweep(&mut x, &b, 0, 1.0, true)));
         println!("sweep half  {} ms", best(|| fine.sweep(&mut x, &b, 1, 1.0, false)));
-        println!("residual    {} ms", best(|| { fine.residual(&x, &b, &mut r); }));
-        println!("apply_dot   {} ms", best(|| { fine.apply_dot(&x, &mut r); }));
+        println!(
+            "residual    {} ms",
+            best(|| {
+                fine.residual(&x, &b, &mut r);
+            })
+        );
+        println!(
+            "apply_dot   {} ms",
+            best(|| {
+                fine.apply_dot(&x, &mut r);
+            })
+        );
         let next = &mut h.levels[0];
         let cells = next.level.cells();
         println!(
@@ -381,7 +391,12 @@ mod timing {
             "prolong     {} ms",
             best(|| prolong_add(&next.axes, &fine, &next.b[..cells], &next.level, &mut next.rows, &mut x))
         );
-        println!("dot         {} ms", best(|| { super::super::poisson::dot(&x, &r); }));
+        println!(
+            "dot         {} ms",
+            best(|| {
+                super::super::poisson::dot(&x, &r);
+            })
+        );
         let mut z = vec![0.0f32; c];
         println!("vcycle      {} ms", best(|| h.precondition(&fine, &b, &mut z, &mut r)));
     }

@@ -48,9 +48,15 @@ pub(crate) struct Level {
     /// `1/diag` for every combination of the six open-face bits (0 where the diagonal is 0).
     pub inv_diag: [f32; 64],
     pub mask: Vec<u8>,
+    /// Per row `(j, k)`: 1 when every cell of the row but the two end cells is fluid with all six
+    /// faces open (the common case: its interior takes a branch-free path).
+    full_row: Vec<u8>,
     /// A row of zeros standing in for a missing neighbour row.
     zeros: Vec<f32>,
 }
+
+/// A fluid cell with all six faces open.
+const FULL: u8 = FLUID | FACES;
 
 /// Raw pointer shared between the threads of a red–black sweep (each colour pass writes only
 /// cells of its colour and reads only the other colour, so no element is raced on).
@@ -146,6 +152,10 @@ impl Level {
             }
             *v = if diag > 0.0 { 1.0 / diag } else { 0.0 };
         }
+        let full_row = mask
+            .chunks(n[0])
+            .map(|r| u8::from(r.len() > 2 && r[1..r.len() - 1].iter().all(|&m| m == FULL)))
+            .collect();
         Self {
             n,
             periodic,
@@ -154,6 +164,7 @@ impl Level {
             c,
             inv_diag,
             mask,
+            full_row,
             zeros: vec![0.0; n[0]],
         }
     }
@@ -168,7 +179,7 @@ impl Level {
     }
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.mask.len() + 4 * self.zeros.len()
+        self.mask.capacity() + self.full_row.capacity() + 4 * self.zeros.capacity()
     }
 
     /// Start indices of the neighbour rows `(j−1, j+1, k−1, k+1)` of row `(j, k)`: `None` off a
@@ -217,7 +228,7 @@ impl Level {
 
     /// Calls `f(i, m, (A x)_i)` for every cell of row `(j, k)`.
     #[inline(always)]
-    fn for_row_ax(&self, x: &[f32], j: usize, k: usize, mut f: impl FnMut(usize, u8, f32)) {
+    fn for_row_ax(&self, x: &[f32], j: usize, k: usize, edges_only: bool, mut f: impl FnMut(usize, u8, f32)) {
         let n0 = self.n[0];
         let base = n0 * (j + self.n[1] * k);
         let row = &x[base..base + n0];
@@ -258,11 +269,54 @@ impl Level {
             return;
         }
         f(0, mrow[0], cell(0, edge_l(0), row[1]));
-        for i in 1..n0 - 1 {
-            f(i, mrow[i], cell(i, row[i - 1], row[i + 1]));
+        if !edges_only {
+            for i in 1..n0 - 1 {
+                f(i, mrow[i], cell(i, row[i - 1], row[i + 1]));
+            }
         }
         let l = n0 - 1;
         f(l, mrow[l], cell(l, row[l - 1], edge_r(l)));
+    }
+
+    /// Row `(j, k)` of `A x` (`b = None`) or of `b − A x` into `out` (the row's `n0` values).
+    #[inline]
+    fn row_into(&self, x: &[f32], j: usize, k: usize, b: Option<&[f32]>, out: &mut [f32]) {
+        let n0 = self.n[0];
+        let full = n0 > 2 && self.full_row[j + self.n[1] * k] != 0;
+        self.for_row_ax(x, j, k, full, |i, m, ax| {
+            out[i] = match b {
+                Some(b) if m != 0 => b[i] - ax,
+                Some(_) => 0.0,
+                None => ax,
+            }
+        });
+        if !full {
+            return;
+        }
+        // Interior of a row whose faces are all open: branch-free, vectorizable.
+        let base = n0 * (j + self.n[1] * k);
+        let row = &x[base..base + n0];
+        let [ym, yp, zm, zp] = self.row_slices(x, j, k);
+        let len = n0 - 2;
+        let (l, c, r) = (&row[..len], &row[1..n0 - 1], &row[2..]);
+        let (ym, yp, zm, zp) = (&ym[1..n0 - 1], &yp[1..n0 - 1], &zm[1..n0 - 1], &zp[1..n0 - 1]);
+        let o = &mut out[1..n0 - 1];
+        let [cx, cy, cz] = self.c;
+        let dc = 2.0 * (cx + cy + cz);
+        match b {
+            Some(b) => {
+                let b = &b[1..n0 - 1];
+                for i in 0..len {
+                    let ax = dc * c[i] - (cx * (l[i] + r[i]) + cy * (ym[i] + yp[i]) + cz * (zm[i] + zp[i]));
+                    o[i] = b[i] - ax;
+                }
+            }
+            None => {
+                for i in 0..len {
+                    o[i] = dc * c[i] - (cx * (l[i] + r[i]) + cy * (ym[i] + yp[i]) + cz * (zm[i] + zp[i]));
+                }
+            }
+        }
     }
 
     /// `out = A x` and returns `x·out` (deterministic).
@@ -276,7 +330,7 @@ impl Level {
                 for j in 0..n1 {
                     let base = n0 * (j + n1 * k);
                     let ob = &mut o[n0 * j..n0 * (j + 1)];
-                    self.for_row_ax(x, j, k, |i, _, ax| ob[i] = ax);
+                    self.row_into(x, j, k, None, ob);
                     s += dot_lanes(ob, &x[base..base + n0]);
                 }
                 s
@@ -296,8 +350,7 @@ impl Level {
                 for j in 0..n1 {
                     let base = n0 * (j + n1 * k);
                     let ob = &mut o[n0 * j..n0 * (j + 1)];
-                    let br = &b[base..base + n0];
-                    self.for_row_ax(x, j, k, |i, m, ax| ob[i] = if m != 0 { br[i] - ax } else { 0.0 });
+                    self.row_into(x, j, k, Some(&b[base..base + n0]), ob);
                     s += dot_lanes(ob, ob);
                 }
                 s
@@ -359,9 +412,7 @@ impl Level {
         let gs = omega == 1.0;
         for j in 0..n1 {
             let base = n0 * (j + n1 * k);
-            let [ym, yp, zm, zp] = self
-                .nbr_rows(j, k)
-                .map(|o| o.map_or(zeros, |b| p.add(b) as *const f32));
+            let [ym, yp, zm, zp] = self.nbr_rows(j, k).map(|o| o.map_or(zeros, |b| p.add(b) as *const f32));
             let xrow = p.add(base);
             let mrow = &self.mask[base..base + n0];
             let brow = &b[base..base + n0];
@@ -396,9 +447,20 @@ impl Level {
                 update(0, edge_l, *xrow.add(1));
                 i = 2;
             }
-            while i + 1 < n0 {
-                update(i, *xrow.add(i - 1), *xrow.add(i + 1));
-                i += 2;
+            if gs && self.full_row[j + n1 * k] != 0 {
+                let inv = self.inv_diag[FACES as usize];
+                while i + 1 < n0 {
+                    let s = cx * (*xrow.add(i - 1) + *xrow.add(i + 1))
+                        + cy * (*ym.add(i) + *yp.add(i))
+                        + cz * (*zm.add(i) + *zp.add(i));
+                    *xrow.add(i) = (brow[i] + s) * inv;
+                    i += 2;
+                }
+            } else {
+                while i + 1 < n0 {
+                    update(i, *xrow.add(i - 1), *xrow.add(i + 1));
+                    i += 2;
+                }
             }
             if i == n0 - 1 {
                 // The wrapped neighbour x[0] may have been updated in this pass (odd periodic
