@@ -15,14 +15,16 @@
 //! - smoothing: red–black Gauss–Seidel, `ν` sweeps red→black before the coarse correction and
 //!   `ν` sweeps black→red after (the adjoint order), starting from zero; the coarsest level gets a
 //!   fixed number of forward then backward sweeps.
+//!
 //! So the V-cycle is SPD (semi-definite with a null space handled by the caller) and CG may use
 //! it as a preconditioner; the iteration count stays nearly constant as the grid is refined.
 
 use super::poisson::{bit, Level, FLUID};
 use rayon::prelude::*;
 
-/// Gauss–Seidel sweeps before (and after) each coarse correction.
-const NU: usize = 1;
+/// Gauss–Seidel sweeps before (and after) each coarse correction. One sweep pair costs about a
+/// quarter of an iteration; two cut the iteration count by about a third (see the bench).
+pub(crate) const SMOOTHING_SWEEPS: usize = 1;
 
 /// 1-D prolongation weights from a coarse axis onto a fine axis and their transpose.
 #[derive(Debug, Clone)]
@@ -102,6 +104,8 @@ struct Coarse {
 #[derive(Debug, Clone)]
 pub(crate) struct Hierarchy {
     levels: Vec<Coarse>,
+    /// Sweeps before and after each coarse correction (ν).
+    nu: usize,
 }
 
 impl Hierarchy {
@@ -117,7 +121,10 @@ impl Hierarchy {
                 None => break,
             }
         }
-        Self { levels }
+        Self {
+            levels,
+            nu: SMOOTHING_SWEEPS,
+        }
     }
 
     pub fn bytes(&self) -> usize {
@@ -127,14 +134,9 @@ impl Hierarchy {
             .sum()
     }
 
-    /// Level shapes, fine to coarse (for diagnostics).
-    pub fn shapes(&self) -> Vec<[usize; 3]> {
-        self.levels.iter().map(|c| c.level.n).collect()
-    }
-
     /// `z = V(r)`: one V-cycle from `z = 0` (`scratch` holds the fine residual).
     pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32], scratch: &mut [f32]) {
-        vcycle(fine, r, z, scratch, &mut self.levels);
+        vcycle(fine, r, z, scratch, &mut self.levels, self.nu);
     }
 }
 
@@ -207,7 +209,7 @@ fn coarsen(parent: &Level) -> Option<Coarse> {
     })
 }
 
-fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [Coarse]) {
+fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [Coarse], nu: usize) {
     match rest.split_first_mut() {
         None => {
             // Coarsest level: symmetric Gauss–Seidel, s forward then s backward sweeps from 0.
@@ -224,16 +226,16 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [
         Some((next, tail)) => {
             level.sweep(x, b, 0, 1.0, true);
             level.sweep(x, b, 1, 1.0, false);
-            for _ in 1..NU {
+            for _ in 1..nu {
                 level.sweep_pair(x, b, true, 1.0);
             }
             level.residual(x, b, res);
             let cells = next.level.cells();
             restrict(&next.axes, level, res, &next.level, &mut next.xr, &mut next.b);
             let (cx, cres) = next.xr.split_at_mut(cells);
-            vcycle(&next.level, &next.b, cx, cres, tail);
+            vcycle(&next.level, &next.b, cx, cres, tail, nu);
             prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
-            for _ in 0..NU {
+            for _ in 0..nu {
                 level.sweep_pair(x, b, false, 1.0);
             }
         }

@@ -158,7 +158,7 @@ pub fn project(
     if !(dt > 0.0 && dt.is_finite()) {
         return invalid(format!("pressure projection: dt must be > 0 (got {dt})"));
     }
-    if !(params.tolerance > 0.0) {
+    if params.tolerance.is_nan() || params.tolerance <= 0.0 {
         return invalid(format!(
             "pressure projection: tolerance must be > 0 (got {})",
             params.tolerance

@@ -143,10 +143,10 @@ impl Level {
         for (m, v) in inv_diag.iter_mut().enumerate() {
             let m = m as u8;
             let mut diag = 0.0f32;
-            for axis in 0..3 {
+            for (axis, &ca) in c.iter().enumerate() {
                 for side in 0..2 {
                     if m & bit(axis, side) != 0 {
-                        diag += c[axis];
+                        diag += ca;
                     }
                 }
             }
@@ -263,8 +263,8 @@ impl Level {
             }
         };
         if n0 <= 2 {
-            for i in 0..n0 {
-                f(i, mrow[i], cell(i, edge_l(i), edge_r(i)));
+            for (i, &m) in mrow.iter().enumerate() {
+                f(i, m, cell(i, edge_l(i), edge_r(i)));
             }
             return;
         }
