@@ -48,9 +48,15 @@ pub(crate) struct Level {
     /// `1/diag` for every combination of the six open-face bits (0 where the diagonal is 0).
     pub inv_diag: [f32; 64],
     pub mask: Vec<u8>,
+    /// Per row `(j, k)`: 1 when every cell of the row but the two end cells is fluid with all six
+    /// faces open (the common case: its interior takes a branch-free path).
+    full_row: Vec<u8>,
     /// A row of zeros standing in for a missing neighbour row.
     zeros: Vec<f32>,
 }
+
+/// A fluid cell with all six faces open.
+const FULL: u8 = FLUID | FACES;
 
 /// Raw pointer shared between the threads of a red–black sweep (each colour pass writes only
 /// cells of its colour and reads only the other colour, so no element is raced on).
@@ -137,15 +143,19 @@ impl Level {
         for (m, v) in inv_diag.iter_mut().enumerate() {
             let m = m as u8;
             let mut diag = 0.0f32;
-            for axis in 0..3 {
+            for (axis, &ca) in c.iter().enumerate() {
                 for side in 0..2 {
                     if m & bit(axis, side) != 0 {
-                        diag += c[axis];
+                        diag += ca;
                     }
                 }
             }
             *v = if diag > 0.0 { 1.0 / diag } else { 0.0 };
         }
+        let full_row = mask
+            .chunks(n[0])
+            .map(|r| u8::from(r.len() > 2 && r[1..r.len() - 1].iter().all(|&m| m == FULL)))
+            .collect();
         Self {
             n,
             periodic,
@@ -154,6 +164,7 @@ impl Level {
             c,
             inv_diag,
             mask,
+            full_row,
             zeros: vec![0.0; n[0]],
         }
     }
@@ -168,7 +179,7 @@ impl Level {
     }
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.mask.len() + 4 * self.zeros.len()
+        self.mask.capacity() + self.full_row.capacity() + 4 * self.zeros.capacity()
     }
 
     /// Start indices of the neighbour rows `(j−1, j+1, k−1, k+1)` of row `(j, k)`: `None` off a
@@ -217,7 +228,7 @@ impl Level {
 
     /// Calls `f(i, m, (A x)_i)` for every cell of row `(j, k)`.
     #[inline(always)]
-    fn for_row_ax(&self, x: &[f32], j: usize, k: usize, mut f: impl FnMut(usize, u8, f32)) {
+    fn for_row_ax(&self, x: &[f32], j: usize, k: usize, edges_only: bool, mut f: impl FnMut(usize, u8, f32)) {
         let n0 = self.n[0];
         let base = n0 * (j + self.n[1] * k);
         let row = &x[base..base + n0];
@@ -252,17 +263,60 @@ impl Level {
             }
         };
         if n0 <= 2 {
-            for i in 0..n0 {
-                f(i, mrow[i], cell(i, edge_l(i), edge_r(i)));
+            for (i, &m) in mrow.iter().enumerate() {
+                f(i, m, cell(i, edge_l(i), edge_r(i)));
             }
             return;
         }
         f(0, mrow[0], cell(0, edge_l(0), row[1]));
-        for i in 1..n0 - 1 {
-            f(i, mrow[i], cell(i, row[i - 1], row[i + 1]));
+        if !edges_only {
+            for i in 1..n0 - 1 {
+                f(i, mrow[i], cell(i, row[i - 1], row[i + 1]));
+            }
         }
         let l = n0 - 1;
         f(l, mrow[l], cell(l, row[l - 1], edge_r(l)));
+    }
+
+    /// Row `(j, k)` of `A x` (`b = None`) or of `b − A x` into `out` (the row's `n0` values).
+    #[inline]
+    fn row_into(&self, x: &[f32], j: usize, k: usize, b: Option<&[f32]>, out: &mut [f32]) {
+        let n0 = self.n[0];
+        let full = n0 > 2 && self.full_row[j + self.n[1] * k] != 0;
+        self.for_row_ax(x, j, k, full, |i, m, ax| {
+            out[i] = match b {
+                Some(b) if m != 0 => b[i] - ax,
+                Some(_) => 0.0,
+                None => ax,
+            }
+        });
+        if !full {
+            return;
+        }
+        // Interior of a row whose faces are all open: branch-free, vectorizable.
+        let base = n0 * (j + self.n[1] * k);
+        let row = &x[base..base + n0];
+        let [ym, yp, zm, zp] = self.row_slices(x, j, k);
+        let len = n0 - 2;
+        let (l, c, r) = (&row[..len], &row[1..n0 - 1], &row[2..]);
+        let (ym, yp, zm, zp) = (&ym[1..n0 - 1], &yp[1..n0 - 1], &zm[1..n0 - 1], &zp[1..n0 - 1]);
+        let o = &mut out[1..n0 - 1];
+        let [cx, cy, cz] = self.c;
+        let dc = 2.0 * (cx + cy + cz);
+        match b {
+            Some(b) => {
+                let b = &b[1..n0 - 1];
+                for i in 0..len {
+                    let ax = dc * c[i] - (cx * (l[i] + r[i]) + cy * (ym[i] + yp[i]) + cz * (zm[i] + zp[i]));
+                    o[i] = b[i] - ax;
+                }
+            }
+            None => {
+                for i in 0..len {
+                    o[i] = dc * c[i] - (cx * (l[i] + r[i]) + cy * (ym[i] + yp[i]) + cz * (zm[i] + zp[i]));
+                }
+            }
+        }
     }
 
     /// `out = A x` and returns `x·out` (deterministic).
@@ -276,12 +330,8 @@ impl Level {
                 for j in 0..n1 {
                     let base = n0 * (j + n1 * k);
                     let ob = &mut o[n0 * j..n0 * (j + 1)];
-                    let mut sr = 0.0f32;
-                    self.for_row_ax(x, j, k, |i, _, ax| {
-                        ob[i] = ax;
-                        sr += ax * x[base + i];
-                    });
-                    s += sr as f64;
+                    self.row_into(x, j, k, None, ob);
+                    s += dot_lanes(ob, &x[base..base + n0]);
                 }
                 s
             })
@@ -300,14 +350,8 @@ impl Level {
                 for j in 0..n1 {
                     let base = n0 * (j + n1 * k);
                     let ob = &mut o[n0 * j..n0 * (j + 1)];
-                    let br = &b[base..base + n0];
-                    let mut sr = 0.0f64;
-                    self.for_row_ax(x, j, k, |i, m, ax| {
-                        let r = if m != 0 { br[i] - ax } else { 0.0 };
-                        ob[i] = r;
-                        sr += (r as f64) * (r as f64);
-                    });
-                    s += sr;
+                    self.row_into(x, j, k, Some(&b[base..base + n0]), ob);
+                    s += dot_lanes(ob, ob);
                 }
                 s
             })
@@ -362,47 +406,67 @@ impl Level {
     unsafe fn sweep_slab(&self, ptr: SharedMut, b: &[f32], k: usize, color: usize, omega: f32) {
         let (n0, n1) = (self.n[0], self.n[1]);
         let p = ptr.0;
-        let c = self.c;
+        let [cx, cy, cz] = self.c;
         let px = self.periodic[0];
-        let zero = 0.0f32;
+        let zeros = self.zeros.as_ptr();
+        let gs = omega == 1.0;
         for j in 0..n1 {
             let base = n0 * (j + n1 * k);
-            let rows = self.nbr_rows(j, k);
-            let rp = rows.map(|o| o.map_or(std::ptr::null::<f32>(), |b| p.add(b) as *const f32));
-            let rd = |r: *const f32, i: usize| if r.is_null() { zero } else { *r.add(i) };
-            let start = (j + k + color) % 2;
-            let mut i = start;
-            while i < n0 {
-                let m = self.mask[base + i];
+            let [ym, yp, zm, zp] = self.nbr_rows(j, k).map(|o| o.map_or(zeros, |b| p.add(b) as *const f32));
+            let xrow = p.add(base);
+            let mrow = &self.mask[base..base + n0];
+            let brow = &b[base..base + n0];
+            let update = |i: usize, xl: f32, xr: f32| {
+                let m = mrow[i];
                 let inv = self.inv_diag[(m & FACES) as usize];
-                let at = base + i;
-                if inv == 0.0 {
-                    *p.add(at) = 0.0;
-                    i += 2;
-                    continue;
-                }
-                let xl = if i > 0 {
-                    *p.add(at - 1)
-                } else if px {
-                    *p.add(base + n0 - 1)
-                } else {
-                    0.0
-                };
-                let xr = if i + 1 < n0 {
-                    *p.add(at + 1)
-                } else if px {
-                    *p.add(base)
-                } else {
-                    0.0
-                };
                 let t = |bb: u8, v: f32| if m & bb != 0 { v } else { 0.0 };
-                let s = c[0] * (t(1, xl) + t(2, xr))
-                    + c[1] * (t(4, rd(rp[0], i)) + t(8, rd(rp[1], i)))
-                    + c[2] * (t(16, rd(rp[2], i)) + t(32, rd(rp[3], i)));
-                let gs = (b[at] + s) * inv;
-                let old = *p.add(at);
-                *p.add(at) = old + omega * (gs - old);
-                i += 2;
+                let s = cx * (t(1, xl) + t(2, xr))
+                    + cy * (t(4, *ym.add(i)) + t(8, *yp.add(i)))
+                    + cz * (t(16, *zm.add(i)) + t(32, *zp.add(i)));
+                let new = (brow[i] + s) * inv;
+                let v = if gs {
+                    new
+                } else if inv == 0.0 {
+                    0.0
+                } else {
+                    let old = *xrow.add(i);
+                    old + omega * (new - old)
+                };
+                *xrow.add(i) = v;
+            };
+            let edge_l = if px { *xrow.add(n0 - 1) } else { 0.0 };
+            let edge_r = if px { *xrow } else { 0.0 };
+            let mut i = (j + k + color) % 2;
+            if n0 == 1 {
+                if i == 0 {
+                    update(0, edge_l, edge_r);
+                }
+                continue;
+            }
+            if i == 0 {
+                update(0, edge_l, *xrow.add(1));
+                i = 2;
+            }
+            if gs && self.full_row[j + n1 * k] != 0 {
+                let inv = self.inv_diag[FACES as usize];
+                while i + 1 < n0 {
+                    let s = cx * (*xrow.add(i - 1) + *xrow.add(i + 1))
+                        + cy * (*ym.add(i) + *yp.add(i))
+                        + cz * (*zm.add(i) + *zp.add(i));
+                    *xrow.add(i) = (brow[i] + s) * inv;
+                    i += 2;
+                }
+            } else {
+                while i + 1 < n0 {
+                    update(i, *xrow.add(i - 1), *xrow.add(i + 1));
+                    i += 2;
+                }
+            }
+            if i == n0 - 1 {
+                // The wrapped neighbour x[0] may have been updated in this pass (odd periodic
+                // rows only, then it is of this colour): re-read it.
+                let r = if px { *xrow } else { 0.0 };
+                update(i, *xrow.add(i - 1), r);
             }
         }
     }
@@ -454,12 +518,31 @@ impl Level {
     }
 }
 
+/// `Σ a_i b_i` in f64 with four independent accumulators (a fixed order: deterministic).
+#[inline]
+pub(crate) fn dot_lanes(a: &[f32], b: &[f32]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] as f64 * y[l] as f64;
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += *x as f64 * *y as f64;
+    }
+    s
+}
+
 /// `a·b` (deterministic).
 pub(crate) fn dot(a: &[f32], b: &[f32]) -> f64 {
     let partial: Vec<f64> = a
         .par_chunks(CHUNK)
         .zip(b.par_chunks(CHUNK))
-        .map(|(x, y)| x.iter().zip(y).map(|(&p, &q)| (p as f64) * (q as f64)).sum::<f64>())
+        .map(|(x, y)| dot_lanes(x, y))
         .collect();
     partial.iter().sum()
 }
@@ -472,13 +555,13 @@ pub(crate) fn cg_update(x: &mut [f64], r: &mut [f32], d: &[f32], q: &[f32], alph
         .zip(r.par_chunks_mut(CHUNK))
         .zip(d.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)))
         .map(|((x, r), (d, q))| {
-            let mut s = 0.0f64;
-            for i in 0..x.len() {
-                x[i] += alpha * d[i] as f64;
-                r[i] -= a * q[i];
-                s += (r[i] as f64) * (r[i] as f64);
+            for (x, &d) in x.iter_mut().zip(d) {
+                *x += alpha * d as f64;
             }
-            s
+            for (r, &q) in r.iter_mut().zip(q) {
+                *r -= a * q;
+            }
+            dot_lanes(r, r)
         })
         .collect();
     partial.iter().sum()
@@ -501,12 +584,10 @@ pub(crate) fn jacobi(level: &Level, r: &[f32], z: &mut [f32]) -> f64 {
         .par_chunks_mut(CHUNK)
         .zip(r.par_chunks(CHUNK).zip(level.mask.par_chunks(CHUNK)))
         .map(|(z, (r, m))| {
-            let mut s = 0.0f64;
             for i in 0..z.len() {
                 z[i] = r[i] * inv[(m[i] & FACES) as usize];
-                s += (z[i] as f64) * (r[i] as f64);
             }
-            s
+            dot_lanes(z, r)
         })
         .collect();
     partial.iter().sum()
