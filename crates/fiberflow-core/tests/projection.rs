@@ -4,7 +4,8 @@
 //! SOR) and must come out with `max|∇·u|·dx / max|u| ≤ 1e-5` in: a closed no-slip box, a box with
 //! open (outflow) faces, a box with obstacles, a periodic box, and a closed box split into two
 //! sealed chambers (a null space per chamber). Also checked: fixed faces (walls, inflow, faces
-//! touching solids) are bitwise untouched; a field that is already divergence-free (the discrete
+//! touching solids) are bitwise untouched; a smooth periodic field (large smooth pressure, where
+//! f32 CG stagnates) still converges to 1e-8; a field that is already divergence-free (the discrete
 //! curl of a stream function) is unchanged; the warm start cuts the iteration count; the result is
 //! bitwise identical with 1 and 2 rayon threads.
 
@@ -139,6 +140,48 @@ fn periodic_box_projection_is_divergence_free() {
         .set(Face::ZMax, Boundary::Periodic);
     // Odd periodic axis: no coarsening along it and a serialized last slab in the sweeps.
     Case::new([16, 12, 9], bc, &obstacles()).check_all_solvers("periodic xyz 16x12x9 + obstacles");
+}
+
+#[test]
+fn smooth_periodic_field_converges_to_a_tight_tolerance() {
+    // A smooth divergent field on a fully periodic quasi-2D box (as the Taylor–Green test runs):
+    // the pressure is smooth and large, where f32 CG stagnates near 1e-7; the f64 iterate with
+    // residual replacement must still reach 1e-8, including at a tiny dt (huge pressures).
+    let mut bc = DomainBoundaries::closed();
+    for f in Face::ALL {
+        bc.set(f, Boundary::Periodic);
+    }
+    for nz in [1, 2, 4] {
+        let case = Case::new([32, 32, nz], bc.clone(), &[]);
+        let two_pi = std::f32::consts::TAU;
+        for dt in [1e-9f32, 0.06] {
+            for solver in SOLVERS {
+                let mut vel = MacVelocity::zeros(case.dims());
+                vel.fill_with(|a, p| {
+                    let (x, y) = (p[0] * two_pi, p[1] * two_pi);
+                    match a {
+                        0 => x.sin() * y.cos() + 0.1 * (3.0 * y).sin(),
+                        1 => -x.cos() * y.sin() + 0.2 * y.sin(),
+                        _ => 0.0,
+                    }
+                });
+                boundary::sync_periodic(&mut vel, &case.bc);
+                let mut p = vec![0.0; case.dims().cells()];
+                let mut ws = PressureWorkspace::new(&case.flags, &case.masks, &case.bc);
+                let params = PressureParams {
+                    solver,
+                    tolerance: 1e-8,
+                    max_iterations: 500,
+                    ..Default::default()
+                };
+                let stats = project(&mut vel, &mut p, &case.flags, &case.masks, &case.bc, RHO, dt, &params, &mut ws)
+                    .unwrap();
+                assert!(stats.converged && stats.residual <= 1e-8, "32x32x{nz} dt {dt} {solver:?}: {stats:?}");
+                let rel = case.relative_divergence(&vel);
+                assert!(rel <= 1e-6, "32x32x{nz} dt {dt} {solver:?}: divergence {rel:e}");
+            }
+        }
+    }
 }
 
 #[test]

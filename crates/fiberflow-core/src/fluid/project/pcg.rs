@@ -12,6 +12,9 @@
 use super::poisson::{cg_update, dot, xpby, Level, NullSpace};
 use super::SolveStats;
 
+/// Iterations without a new smallest recursive residual after which CG is considered stagnant.
+const STALL_ITERATIONS: usize = 8;
+
 /// The vectors PCG needs, all of the fine level's length.
 pub(crate) struct CgVectors<'a> {
     pub r: &'a mut [f32],
@@ -47,10 +50,16 @@ pub(crate) fn solve(
             converged: true,
         };
     }
-    // (Re)start: d = z = M⁻¹ r.
+    // (Re)start: d = z = M⁻¹ r. A restart happens when the recursive residual has met the target
+    // but the true one has not, or when the recursive residual stagnates (f32 round-off floor) or
+    // grows (lost orthogonality): CG then continues from the true residual of the f64 iterate, a
+    // mixed-precision iterative refinement. It stops when a restart no longer halves the residual.
     let mut restart = true;
     let mut rz = 0.0f64;
     let mut rr_is_true = true;
+    let mut best = rr;
+    let mut stall = 0usize;
+    let mut last_true = rr;
     loop {
         if restart {
             precond(r, z, q);
@@ -58,26 +67,37 @@ pub(crate) fn solve(
             rz = dot(z, r);
             d.copy_from_slice(z);
             restart = false;
+            best = rr;
+            stall = 0;
         }
         if iterations >= max_iterations {
             break;
         }
         let dq = level.apply_dot(d, q);
-        if dq.is_nan() || dq <= 0.0 || !rz.is_finite() {
-            // Breakdown (d in the null space or lost to round-off): nothing more to gain.
-            break;
+        let breakdown = dq.is_nan() || dq <= 0.0 || !rz.is_finite() || rz <= 0.0;
+        if !breakdown {
+            let alpha = rz / dq;
+            rr = cg_update(x, r, d, q, alpha);
+            rr_is_true = false;
+            iterations += 1;
+            if rr < best {
+                best = rr;
+                stall = 0;
+            } else {
+                stall += 1;
+            }
         }
-        let alpha = rz / dq;
-        rr = cg_update(x, r, d, q, alpha);
-        rr_is_true = false;
-        iterations += 1;
-        if rr.sqrt() <= target {
-            // Confirm with the true residual.
+        let stagnated = breakdown || stall >= STALL_ITERATIONS || !(rr <= 1e4 * best);
+        if rr.sqrt() <= target || stagnated {
             rr = true_residual(x, r);
             rr_is_true = true;
-            if rr.sqrt() <= target || iterations >= max_iterations {
+            if rr.sqrt() <= target || iterations >= max_iterations || !rr.is_finite() {
                 break;
             }
+            if stagnated && rr > 0.25 * last_true {
+                break;
+            }
+            last_true = rr;
             restart = true;
             continue;
         }

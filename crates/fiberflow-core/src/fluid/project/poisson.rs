@@ -135,8 +135,16 @@ impl Level {
         periodic: [bool; 3],
         dirichlet: [[bool; 2]; 3],
         h: [f32; 3],
-        mask: Vec<u8>,
+        mut mask: Vec<u8>,
     ) -> Self {
+        // A periodic axis of one cell couples each cell to itself: no contribution to `A`, and
+        // counting it in the diagonal would only damp the smoother.
+        for a in 0..3 {
+            if periodic[a] && n[a] == 1 {
+                let clear = !(bit(a, 0) | bit(a, 1));
+                mask.iter_mut().for_each(|m| *m &= clear);
+            }
+        }
         let vol = h[0] * h[1] * h[2];
         let c = [vol / (h[0] * h[0]), vol / (h[1] * h[1]), vol / (h[2] * h[2])];
         let mut inv_diag = [0.0f32; 64];

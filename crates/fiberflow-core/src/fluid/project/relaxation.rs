@@ -51,8 +51,10 @@ pub(crate) fn solve(
         }
         null.remove_mean(level, e);
         x.par_iter_mut().zip(e.par_iter()).for_each(|(x, &e)| *x += e as f64);
+        let previous = rr;
         rr = true_residual(x, r);
-        if !rr.is_finite() {
+        if !rr.is_finite() || rr > 0.25 * previous {
+            // A whole correction no longer halves the residual: the f32 sweeps have hit round-off.
             break;
         }
     }
