@@ -174,9 +174,22 @@ fn smooth_periodic_field_converges_to_a_tight_tolerance() {
                     max_iterations: 500,
                     ..Default::default()
                 };
-                let stats = project(&mut vel, &mut p, &case.flags, &case.masks, &case.bc, RHO, dt, &params, &mut ws)
-                    .unwrap();
-                assert!(stats.converged && stats.residual <= 1e-8, "32x32x{nz} dt {dt} {solver:?}: {stats:?}");
+                let stats = project(
+                    &mut vel,
+                    &mut p,
+                    &case.flags,
+                    &case.masks,
+                    &case.bc,
+                    RHO,
+                    dt,
+                    &params,
+                    &mut ws,
+                )
+                .unwrap();
+                assert!(
+                    stats.converged && stats.residual <= 1e-8,
+                    "32x32x{nz} dt {dt} {solver:?}: {stats:?}"
+                );
                 let rel = case.relative_divergence(&vel);
                 assert!(rel <= 1e-6, "32x32x{nz} dt {dt} {solver:?}: divergence {rel:e}");
             }

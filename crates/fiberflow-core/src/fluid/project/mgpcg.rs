@@ -22,8 +22,9 @@
 use super::poisson::{bit, Level, FLUID};
 use rayon::prelude::*;
 
-/// Gauss–Seidel sweeps before (and after) each coarse correction. One sweep pair costs about a
-/// quarter of an iteration; two cut the iteration count by about a third (see the bench).
+/// Gauss–Seidel sweeps before (and after) each coarse correction. Two sweeps cut the iteration
+/// count by about a third but cost about half more per iteration: the total is the same within
+/// noise (measured on the plume bench at 32³/64³), so one keeps iterations cheap.
 pub(crate) const SMOOTHING_SWEEPS: usize = 1;
 
 /// 1-D prolongation weights from a coarse axis onto a fine axis and their transpose.

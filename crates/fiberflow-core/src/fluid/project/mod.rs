@@ -5,6 +5,21 @@
 //! wrap-around on periodic axes, then subtracts `(dt/ρ)·∇p` from every non-fixed face.
 //! Pressure is in Pa. Solvers ([`PressureSolver`]): multigrid-preconditioned CG (default), CG with
 //! a simple preconditioner, and the original system's Gauss–Seidel/SOR relaxation.
+//!
+//! Discretization (see [`poisson`]): for a fluid cell `c`,
+//! `Σ_{non-fixed faces} (p_c − p_nbr) = −(ρ dx/dt)·Σ_faces u*·n`, with `p_nbr = 0` beyond an
+//! outflow face; the update `u −= (dt/(ρ dx))·(p_hi − p_lo)` on every non-fixed face then makes
+//! the discrete divergence of every fluid cell vanish (to the solver tolerance). A fluid region
+//! without an outflow face (closed or periodic box, sealed chamber) has the constants as null
+//! space: the right-hand side is projected onto the range (its mean over the region removed) and
+//! so is the pressure.
+//!
+//! Precision: fields and solver vectors are f32, every reduction f64 over fixed chunks (bitwise
+//! the same for any thread count), and the pressure iterate is f64 (one vector) with residuals
+//! recomputed from it, so tolerances well below f32 round-off of a smooth pressure are reached.
+//!
+//! Layout ([`PressureWorkspace`]): one byte per cell (open faces + fluid), the f64 iterate, four
+//! f32 CG vectors and the multigrid levels: about 27 bytes per cell in all.
 
 mod mgpcg;
 mod pcg;
