@@ -6,7 +6,7 @@
 //! Pressure is in Pa. Solvers ([`PressureSolver`]): multigrid-preconditioned CG (default), CG with
 //! a simple preconditioner, and the original system's Gauss–Seidel/SOR relaxation.
 //!
-//! Discretization (see [`poisson`]): for a fluid cell `c`,
+//! Discretization (see `poisson.rs`): for a fluid cell `c`,
 //! `Σ_{non-fixed faces} (p_c − p_nbr) = −(ρ dx/dt)·Σ_faces u*·n`, with `p_nbr = 0` beyond an
 //! outflow face; the update `u −= (dt/(ρ dx))·(p_hi − p_lo)` on every non-fixed face then makes
 //! the discrete divergence of every fluid cell vanish (to the solver tolerance). A fluid region
