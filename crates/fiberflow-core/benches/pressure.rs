@@ -208,7 +208,7 @@ fn main() {
             "  PCG (Jacobi): {} iterations to {:.1e}, {pcg_ms:.0} ms{}",
             pcg.iterations,
             pcg.residual,
-            if pcg.converged { "" } else { " (hit the cap)" }
+            if pcg.converged { "" } else { " (not converged)" }
         );
         println!(
             "  Relaxation (RB-SOR, omega 1.7): {} iterations to {:.1e}, {sor_ms:.0} ms{}",

@@ -13,7 +13,7 @@ use super::poisson::{cg_update, dot, xpby, Level, NullSpace};
 use super::SolveStats;
 
 /// Iterations without a new smallest recursive residual after which CG is considered stagnant.
-const STALL_ITERATIONS: usize = 8;
+const STALL_ITERATIONS: usize = 20;
 
 /// The vectors PCG needs, all of the fine level's length.
 pub(crate) struct CgVectors<'a> {
@@ -53,13 +53,14 @@ pub(crate) fn solve(
     // (Re)start: d = z = M⁻¹ r. A restart happens when the recursive residual has met the target
     // but the true one has not, or when the recursive residual stagnates (f32 round-off floor) or
     // grows (lost orthogonality): CG then continues from the true residual of the f64 iterate, a
-    // mixed-precision iterative refinement. It stops when a restart no longer halves the residual.
+    // mixed-precision iterative refinement. It stops when two restarts in a row no longer halve the residual.
     let mut restart = true;
     let mut rz = 0.0f64;
     let mut rr_is_true = true;
     let mut best = rr;
     let mut stall = 0usize;
     let mut last_true = rr;
+    let mut failed_restarts = 0usize;
     loop {
         if restart {
             precond(r, z, q);
@@ -87,7 +88,10 @@ pub(crate) fn solve(
                 stall += 1;
             }
         }
-        let stagnated = breakdown || stall >= STALL_ITERATIONS || !(rr <= 1e4 * best);
+        // Stagnation only counts near the f32 round-off floor (‖r‖ < 1e-4‖b‖): above it a plateau of
+        // ‖r‖ is ordinary CG behaviour (it minimizes the energy norm, not ‖r‖).
+        let near_floor = best.sqrt() < 1e-4 * bnorm;
+        let stagnated = breakdown || (near_floor && stall >= STALL_ITERATIONS) || !(rr <= 1e4 * best);
         if rr.sqrt() <= target || stagnated {
             rr = true_residual(x, r);
             rr_is_true = true;
@@ -95,7 +99,13 @@ pub(crate) fn solve(
                 break;
             }
             if stagnated && rr > 0.25 * last_true {
-                break;
+                // Two stagnant restarts in a row that did not halve the residual: round-off floor.
+                failed_restarts += 1;
+                if failed_restarts >= 2 {
+                    break;
+                }
+            } else {
+                failed_restarts = 0;
             }
             last_true = rr;
             restart = true;
