@@ -12,7 +12,7 @@ use super::mac::{GridDims, MacVelocity};
 /// Eight `(flat face index, weight)` pairs; weights are non-negative and sum to 1.
 pub type Stencil8 = [(u32, f32); 8];
 
-#[inline]
+#[inline(always)]
 fn axis_coord(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> (usize, usize, f32) {
     if periodic {
         let n = n_cells as f32;
@@ -73,23 +73,57 @@ pub fn trilinear_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: 
     out
 }
 
-/// Interpolate one face component at `pos`.
+/// Interpolate one face component at `pos` (the same weights as [`trilinear_stencil`]).
 #[inline]
 pub fn sample_face(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> f32 {
-    trilinear_stencil(dims, axis, pos, periodic)
-        .iter()
-        .map(|&(i, w)| w * field[i as usize])
-        .sum()
+    let inv = 1.0 / dims.dx;
+    let s = dims.face_shape(axis);
+    let mut c = [(0usize, 0usize, 0.0f32); 3];
+    for b in 0..3 {
+        let g = if b == axis { pos[b] * inv } else { pos[b] * inv - 0.5 };
+        c[b] = axis_coord(g, s[b], dims.n[b], periodic[b]);
+    }
+    let (sx, sxy) = (s[0], s[0] * s[1]);
+    let (j0, j1, k0, k1) = (c[1].0 * sx, c[1].1 * sx, c[2].0 * sxy, c[2].1 * sxy);
+    let (tx, ty, tz) = (c[0].2, c[1].2, c[2].2);
+    let f = field;
+    let lerp = |row: usize| f[row + c[0].0] + tx * (f[row + c[0].1] - f[row + c[0].0]);
+    let y0 = lerp(j0 + k0) + ty * (lerp(j1 + k0) - lerp(j0 + k0));
+    let y1 = lerp(j0 + k1) + ty * (lerp(j1 + k1) - lerp(j0 + k1));
+    y0 + tz * (y1 - y0)
 }
 
-/// Interpolate the full velocity vector (m/s) at `pos`.
+/// Interpolate the full velocity vector (m/s) at `x`: the trilinear stencil of each component,
+/// with the face and cell-centre coordinates of each axis computed once for all three.
 #[inline]
-pub fn sample_velocity(vel: &MacVelocity, pos: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
-    [
-        sample_face(&vel.c[0], &vel.dims, 0, pos, periodic),
-        sample_face(&vel.c[1], &vel.dims, 1, pos, periodic),
-        sample_face(&vel.c[2], &vel.dims, 2, pos, periodic),
-    ]
+pub fn sample_velocity(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
+    let d = &vel.dims;
+    let inv = 1.0 / d.dx;
+    let mut face = [(0usize, 0usize, 0.0f32); 3];
+    let mut centre = [(0usize, 0usize, 0.0f32); 3];
+    for b in 0..3 {
+        let g = x[b] * inv;
+        face[b] = axis_coord(g, d.n[b] + 1, d.n[b], periodic[b]);
+        centre[b] = axis_coord(g - 0.5, d.n[b], d.n[b], periodic[b]);
+    }
+    let mut out = [0.0f32; 3];
+    for a in 0..3 {
+        let c = [
+            if a == 0 { face[0] } else { centre[0] },
+            if a == 1 { face[1] } else { centre[1] },
+            if a == 2 { face[2] } else { centre[2] },
+        ];
+        let sx = d.n[0] + usize::from(a == 0);
+        let sxy = sx * (d.n[1] + usize::from(a == 1));
+        let f = &vel.c[a];
+        let (j0, j1, k0, k1) = (c[1].0 * sx, c[1].1 * sx, c[2].0 * sxy, c[2].1 * sxy);
+        let (tx, ty, tz) = (c[0].2, c[1].2, c[2].2);
+        let lerp = |row: usize| f[row + c[0].0] + tx * (f[row + c[0].1] - f[row + c[0].0]);
+        let y0 = lerp(j0 + k0) + ty * (lerp(j1 + k0) - lerp(j0 + k0));
+        let y1 = lerp(j0 + k1) + ty * (lerp(j1 + k1) - lerp(j0 + k1));
+        out[a] = y0 + tz * (y1 - y0);
+    }
+    out
 }
 
 /// Add `value·weight` onto the faces of the stencil of `pos` (the adjoint of [`sample_face`]).
@@ -114,6 +148,35 @@ mod tests {
                 let exact = 1.0 + (a as f32 + 1.0) * p[0] - 2.0 * p[1] + 0.5 * p[2];
                 let got = sample_face(&v.c[a], &d, a, p, [false; 3]);
                 assert!((got - exact).abs() < 1e-5, "axis {a} at {p:?}: {got} vs {exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn fast_samplers_agree_with_the_stencil() {
+        let d = GridDims::new(7, 5, 4, 0.1);
+        let mut v = MacVelocity::zeros(d);
+        v.fill_with(|a, p| (3.0 * p[0] + a as f32).sin() * (5.0 * p[1]).cos() + p[2] * p[2]);
+        for periodic in [[false; 3], [true, false, true], [true; 3]] {
+            for &p in &[
+                [0.23f32, 0.31, 0.17],
+                [-0.05, 0.57, 0.26],
+                [0.71, 0.04, 0.45],
+                [0.695, 0.25, 0.39],
+            ] {
+                let fast = sample_velocity(&v, p, periodic);
+                for a in 0..3 {
+                    let slow: f32 = trilinear_stencil(&d, a, p, periodic)
+                        .iter()
+                        .map(|&(i, w)| w * v.c[a][i as usize])
+                        .sum();
+                    assert!(
+                        (fast[a] - slow).abs() < 1e-5,
+                        "{a} {p:?} {periodic:?}: {} vs {slow}",
+                        fast[a]
+                    );
+                    assert!((sample_face(&v.c[a], &d, a, p, periodic) - slow).abs() < 1e-5);
+                }
             }
         }
     }

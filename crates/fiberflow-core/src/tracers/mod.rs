@@ -18,7 +18,7 @@
 //! Performance: every [`TracerParams::sort_every`] steps the tracers are reordered by cell
 //! (a stable sort, deterministic), so that consecutive tracers read neighbouring faces; `ids[i]`
 //! is the original index of the tracer now in slot `i`, for code that follows individual markers.
-//! Velocity sampling is fused ([`sample_velocity_fused`]): the six axis coordinates (face and
+//! Velocity sampling is fused ([`crate::grid::sample_velocity`]): the six axis coordinates (face and
 //! cell-centre along each axis) are computed once for the three components.
 
 // Index loops over the three components read like the equations they implement.
@@ -272,63 +272,7 @@ impl TracerSet {
     }
 }
 
-/// `(lower index, upper index, fraction)` along one axis for grid coordinate `g` over `nodes`
-/// stored nodes (`cells` cells); same convention as [`crate::grid::interp`].
-#[inline(always)]
-fn axis_lerp(g: f32, nodes: usize, cells: usize, periodic: bool) -> (usize, usize, f32) {
-    if periodic {
-        let n = cells as f32;
-        let mut g = g.rem_euclid(n);
-        if g >= n {
-            g = 0.0;
-        }
-        let i0 = (g as usize).min(cells - 1);
-        (i0, if i0 + 1 == cells { 0 } else { i0 + 1 }, g - i0 as f32)
-    } else if nodes == 1 {
-        (0, 0, 0.0)
-    } else {
-        let g = if g.is_nan() {
-            0.0
-        } else {
-            g.clamp(0.0, (nodes - 1) as f32)
-        };
-        let i0 = (g as usize).min(nodes - 2);
-        (i0, i0 + 1, g - i0 as f32)
-    }
-}
-
-/// Trilinear velocity (m/s) at `x`: [`crate::grid::sample_velocity`] (equal up to round-off)
-/// with the face and cell-centre coordinates of each axis computed once for all three components.
-#[inline]
-pub fn sample_velocity_fused(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
-    let d = &vel.dims;
-    let inv = 1.0 / d.dx;
-    let mut face = [(0usize, 0usize, 0.0f32); 3];
-    let mut centre = [(0usize, 0usize, 0.0f32); 3];
-    for b in 0..3 {
-        let g = x[b] * inv;
-        face[b] = axis_lerp(g, d.n[b] + 1, d.n[b], periodic[b]);
-        centre[b] = axis_lerp(g - 0.5, d.n[b], d.n[b], periodic[b]);
-    }
-    let mut out = [0.0f32; 3];
-    for a in 0..3 {
-        let c = [
-            if a == 0 { face[0] } else { centre[0] },
-            if a == 1 { face[1] } else { centre[1] },
-            if a == 2 { face[2] } else { centre[2] },
-        ];
-        let sx = d.n[0] + usize::from(a == 0);
-        let sxy = sx * (d.n[1] + usize::from(a == 1));
-        let f = &vel.c[a];
-        let (j0, j1, k0, k1) = (c[1].0 * sx, c[1].1 * sx, c[2].0 * sxy, c[2].1 * sxy);
-        let (tx, ty, tz) = (c[0].2, c[1].2, c[2].2);
-        let lerp = |row: usize| f[row + c[0].0] + tx * (f[row + c[0].1] - f[row + c[0].0]);
-        let y0 = lerp(j0 + k0) + ty * (lerp(j1 + k0) - lerp(j0 + k0));
-        let y1 = lerp(j0 + k1) + ty * (lerp(j1 + k1) - lerp(j0 + k1));
-        out[a] = y0 + tz * (y1 - y0);
-    }
-    out
-}
+use crate::grid::sample_velocity;
 
 #[inline]
 fn axpy(x: [f32; 3], h: f32, k: [f32; 3]) -> [f32; 3] {
@@ -338,15 +282,15 @@ fn axpy(x: [f32; 3], h: f32, k: [f32; 3]) -> [f32; 3] {
 /// One Runge–Kutta step of a point through `vel` (no wrapping, no respawn).
 #[inline]
 pub fn rk_step(vel: &MacVelocity, x: [f32; 3], dt: f32, periodic: [bool; 3], method: TracerIntegrator) -> [f32; 3] {
-    let k1 = sample_velocity_fused(vel, x, periodic);
+    let k1 = sample_velocity(vel, x, periodic);
     match method {
         TracerIntegrator::Rk2 => {
-            let k2 = sample_velocity_fused(vel, axpy(x, 0.5 * dt, k1), periodic);
+            let k2 = sample_velocity(vel, axpy(x, 0.5 * dt, k1), periodic);
             axpy(x, dt, k2)
         }
         TracerIntegrator::Rk3 => {
-            let k2 = sample_velocity_fused(vel, axpy(x, 0.5 * dt, k1), periodic);
-            let k3 = sample_velocity_fused(vel, axpy(x, 0.75 * dt, k2), periodic);
+            let k2 = sample_velocity(vel, axpy(x, 0.5 * dt, k1), periodic);
+            let k3 = sample_velocity(vel, axpy(x, 0.75 * dt, k2), periodic);
             let h = dt / 9.0;
             [
                 x[0] + h * (2.0 * k1[0] + 3.0 * k2[0] + 4.0 * k3[0]),
@@ -425,7 +369,7 @@ pub fn advance(
                 for (p, s) in ps.iter_mut().zip(ss.iter_mut()) {
                     if s.is_nan() {
                         *p = respawn_point(seed, k, &params.source, &dom, dt);
-                        let u = sample_velocity_fused(vel, *p, periodic);
+                        let u = sample_velocity(vel, *p, periodic);
                         *s = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
                         k += 1;
                     }
@@ -461,32 +405,3 @@ pub fn sort_by_cell(set: &mut TracerSet, flags: &CellFlags) {
     set.ids = order.par_iter().map(|&(_, i)| set.ids[i as usize]).collect();
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::grid::sample_velocity;
-    #[test]
-    fn fused_sampler_matches_the_grid_sampler() {
-        let d = crate::grid::GridDims::new(7, 5, 6, 0.2);
-        let mut v = MacVelocity::zeros(d);
-        v.fill_with(|a, p| (a as f32 + 1.0) * (3.0 * p[0]).sin() + (2.0 * p[1]).cos() * p[2]);
-        for periodic in [[false; 3], [true, false, true], [true; 3]] {
-            for i in 0..200 {
-                let x = [
-                    (i as f32 * 0.173).rem_euclid(1.6) - 0.1,
-                    (i as f32 * 0.311).rem_euclid(1.2) - 0.1,
-                    (i as f32 * 0.527).rem_euclid(1.4) - 0.1,
-                ];
-                let (a, b) = (sample_velocity(&v, x, periodic), sample_velocity_fused(&v, x, periodic));
-                for c in 0..3 {
-                    assert!(
-                        (a[c] - b[c]).abs() < 1e-5,
-                        "{periodic:?} {x:?} comp {c}: {} vs {}",
-                        a[c],
-                        b[c]
-                    );
-                }
-            }
-        }
-    }
-}
