@@ -1,0 +1,760 @@
+//! The scene file format: serde types, one per TOML table, with every key's unit and default.
+//!
+//! Every table denies unknown keys, so a misspelt key is an error rather than a silent default.
+//! The doc comments here are the descriptions in the generated JSON Schema (`fiberflow schema`)
+//! and are mirrored in `docs/scenes.md`. All quantities are SI (metres, seconds, kilograms).
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// A whole simulation: domain, fluid, boundaries, obstacles, solvers, fibers, tracers, time, outputs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Name and description (shown by `fiberflow list`/`info`).
+    #[serde(default)]
+    pub scene: Meta,
+    /// The simulation box and its grid.
+    pub domain: Domain,
+    /// Fluid properties and body forces.
+    #[serde(default)]
+    pub fluid: Fluid,
+    /// The condition on each of the six domain faces (faces not given are no-slip walls).
+    #[serde(default)]
+    pub boundaries: Boundaries,
+    /// Static solid obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// Numerical methods and their tolerances.
+    #[serde(default)]
+    pub solver: Solver,
+    /// Fiber–fluid drag coupling.
+    #[serde(default)]
+    pub coupling: Coupling,
+    /// Fibers: explicit particle lists or generators.
+    #[serde(default)]
+    pub fibers: Vec<FiberSpec>,
+    /// Massless tracer markers.
+    #[serde(default)]
+    pub tracers: Option<Tracers>,
+    /// Time step, duration and output frame rate.
+    pub time: Time,
+    /// What `fiberflow run` writes.
+    #[serde(default)]
+    pub output: Output,
+}
+
+/// Descriptive metadata.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Short name (default: the file name without `.toml`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// One-paragraph description.
+    #[serde(default)]
+    pub description: Option<String>,
+}
+
+/// The box `[0, size]` (m), split into cubic cells. Give two of `size`, `resolution`, `dx`
+/// (all three must agree when all are given).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Extent along x, y, z (m).
+    #[serde(default)]
+    pub size: Option<[f64; 3]>,
+    /// Cells along x, y, z.
+    #[serde(default)]
+    pub resolution: Option<[i64; 3]>,
+    /// Cell edge length (m).
+    #[serde(default)]
+    pub dx: Option<f64>,
+}
+
+/// Fluid properties.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    /// Density ρ (kg/m³). Default 1000 (water).
+    #[serde(default = "d_density")]
+    pub density: f64,
+    /// Kinematic viscosity ν (m²/s). Default 1e-6 (water); 0 switches viscosity off.
+    #[serde(default = "d_viscosity")]
+    pub viscosity: f64,
+    /// Uniform body acceleration on the fluid (m/s²), e.g. a driving pressure gradient. Default [0, 0, 0].
+    /// Gravity on a fluid of uniform density is balanced by hydrostatic pressure, so leave it 0
+    /// unless a net force is meant; fibers take gravity from `coupling.gravity`.
+    #[serde(default)]
+    pub body_acceleration: [f64; 3],
+    /// An oscillating body acceleration added to `body_acceleration`: `amplitude·sin(2π·t/period)`.
+    /// In a periodic channel this drives a back-and-forth current of speed amplitude ≈ |amplitude|·period/(2π).
+    #[serde(default)]
+    pub oscillation: Option<Oscillation>,
+}
+
+fn d_density() -> f64 {
+    1000.0
+}
+fn d_viscosity() -> f64 {
+    1e-6
+}
+
+impl Default for Fluid {
+    fn default() -> Self {
+        Self {
+            density: d_density(),
+            viscosity: d_viscosity(),
+            body_acceleration: [0.0; 3],
+            oscillation: None,
+        }
+    }
+}
+
+/// A sinusoidal body acceleration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Oscillation {
+    /// Peak acceleration (m/s²) along x, y, z.
+    pub amplitude: [f64; 3],
+    /// Period (s), > 0.
+    pub period: f64,
+}
+
+/// The six domain faces. A face not listed is a no-slip wall.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Boundaries {
+    /// Face x = 0.
+    #[serde(default)]
+    pub x_min: Option<BoundarySpec>,
+    /// Face x = size[0].
+    #[serde(default)]
+    pub x_max: Option<BoundarySpec>,
+    /// Face y = 0.
+    #[serde(default)]
+    pub y_min: Option<BoundarySpec>,
+    /// Face y = size[1].
+    #[serde(default)]
+    pub y_max: Option<BoundarySpec>,
+    /// Face z = 0.
+    #[serde(default)]
+    pub z_min: Option<BoundarySpec>,
+    /// Face z = size[2].
+    #[serde(default)]
+    pub z_max: Option<BoundarySpec>,
+}
+
+impl Boundaries {
+    /// The six faces in core order (x_min, x_max, y_min, y_max, z_min, z_max) with their key names.
+    pub fn faces(&self) -> [(&'static str, &Option<BoundarySpec>); 6] {
+        [
+            ("x_min", &self.x_min),
+            ("x_max", &self.x_max),
+            ("y_min", &self.y_min),
+            ("y_max", &self.y_max),
+            ("z_min", &self.z_min),
+            ("z_max", &self.z_max),
+        ]
+    }
+}
+
+/// The condition on one face, chosen by `type`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum BoundarySpec {
+    /// Zero velocity at the wall.
+    NoSlip,
+    /// Zero normal velocity, zero shear stress.
+    FreeSlip,
+    /// A wall sliding tangentially (e.g. a cavity lid).
+    MovingWall {
+        /// Wall velocity (m/s); the component along the face normal is ignored.
+        velocity: [f64; 3],
+    },
+    /// Prescribed normal velocity into the domain; no-slip tangentially.
+    Inflow {
+        /// Speed into the domain (m/s). Negative values suck fluid out (a sink).
+        speed: f64,
+        /// Profile over the face: "uniform" (default), "parabolic" (peak `speed` at the centre, 0 at
+        /// the edges) or "disk" (speed inside a disk of `radius` around `center`, wall elsewhere).
+        #[serde(default)]
+        profile: ProfileKind,
+        /// Disk centre (m, world coordinates; the component along the normal is ignored). Disk only.
+        #[serde(default)]
+        center: Option<[f64; 3]>,
+        /// Disk radius (m). Disk only.
+        #[serde(default)]
+        radius: Option<f64>,
+    },
+    /// Open face: pressure 0 Pa outside, zero-gradient velocity.
+    Outflow,
+    /// Wraps around to the opposite face; both faces of the axis must be periodic.
+    Periodic,
+}
+
+impl BoundarySpec {
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            BoundarySpec::NoSlip => "no_slip",
+            BoundarySpec::FreeSlip => "free_slip",
+            BoundarySpec::MovingWall { .. } => "moving_wall",
+            BoundarySpec::Inflow { .. } => "inflow",
+            BoundarySpec::Outflow => "outflow",
+            BoundarySpec::Periodic => "periodic",
+        }
+    }
+}
+
+/// Inflow profile shapes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileKind {
+    #[default]
+    Uniform,
+    Parabolic,
+    Disk,
+}
+
+/// A static solid obstacle, chosen by `type`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObstacleSpec {
+    /// Axis-aligned box.
+    Box {
+        /// Lower corner (m).
+        min: [f64; 3],
+        /// Upper corner (m).
+        max: [f64; 3],
+    },
+    /// Sphere.
+    Sphere {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+    },
+}
+
+/// Advection schemes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Advection {
+    /// Semi-Lagrangian with an RK2 backtrace (Stam 1999).
+    #[default]
+    SemiLagrangian,
+    /// MacCormack with extremum clamping (Selle et al. 2008).
+    Maccormack,
+    /// BFECC with clamping (Kim et al. 2005).
+    Bfecc,
+    /// Explicit finite differences (Foster & Metaxas 1996), the original method; CFL-limited.
+    FosterMetaxas,
+    /// No advection (Stokes flow).
+    None,
+}
+
+/// Pressure solvers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureSolverKind {
+    /// Multigrid-preconditioned conjugate gradient (McAdams et al. 2010).
+    #[default]
+    Mgpcg,
+    /// Conjugate gradient with a simple preconditioner.
+    Pcg,
+    /// Gauss–Seidel/SOR relaxation, the original method.
+    Relaxation,
+}
+
+impl PressureSolverKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mgpcg => "mgpcg",
+            Self::Pcg => "pcg",
+            Self::Relaxation => "relaxation",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "mgpcg" => Some(Self::Mgpcg),
+            "pcg" => Some(Self::Pcg),
+            "relaxation" => Some(Self::Relaxation),
+            _ => None,
+        }
+    }
+}
+
+/// Numerical methods.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Solver {
+    /// Advection scheme. Default "semi_lagrangian".
+    #[serde(default)]
+    pub advection: Advection,
+    /// Pressure solver. Default "mgpcg".
+    #[serde(default)]
+    pub pressure: PressureSolverKind,
+    /// Relative residual at which the pressure solve stops. Default 1e-5.
+    #[serde(default = "d_tol")]
+    pub tolerance: f64,
+    /// Pressure iteration cap. Default 500.
+    #[serde(default = "d_iters")]
+    pub max_iterations: i64,
+    /// SOR factor of the relaxation solver, in (0, 2). Default 1.7.
+    #[serde(default = "d_omega")]
+    pub sor_omega: f64,
+    /// Relative residual of the implicit viscosity solve. Default 1e-6.
+    #[serde(default = "d_vtol")]
+    pub viscosity_tolerance: f64,
+    /// Viscosity iteration cap. Default 200.
+    #[serde(default = "d_viters")]
+    pub viscosity_max_iterations: i64,
+    /// CFL number above which a step is split into substeps; 0 disables substepping. Default 0.
+    #[serde(default)]
+    pub max_cfl: f64,
+    /// Speed (m/s) above which the run is stopped as a blow-up. Default 1e4.
+    #[serde(default = "d_blowup")]
+    pub blowup_speed: f64,
+}
+
+fn d_tol() -> f64 {
+    1e-5
+}
+fn d_iters() -> i64 {
+    500
+}
+fn d_omega() -> f64 {
+    1.7
+}
+fn d_vtol() -> f64 {
+    1e-6
+}
+fn d_viters() -> i64 {
+    200
+}
+fn d_blowup() -> f64 {
+    1e4
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Self {
+            advection: Advection::default(),
+            pressure: PressureSolverKind::default(),
+            tolerance: d_tol(),
+            max_iterations: d_iters(),
+            sor_omega: d_omega(),
+            viscosity_tolerance: d_vtol(),
+            viscosity_max_iterations: d_viters(),
+            max_cfl: 0.0,
+            blowup_speed: d_blowup(),
+        }
+    }
+}
+
+/// Interpolation/spreading kernels between fibers and the grid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelKind {
+    /// Trilinear (the original).
+    #[default]
+    Trilinear,
+    /// Peskin's 4-point immersed-boundary delta.
+    Peskin4,
+}
+
+/// Fiber–fluid coupling and forces acting on every fiber.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Coupling {
+    /// Whether the fibers push the fluid back (two-way). Default true.
+    #[serde(default = "d_true")]
+    pub two_way: bool,
+    /// Kernel used to interpolate fluid velocity and spread fiber forces. Default "trilinear".
+    #[serde(default)]
+    pub kernel: KernelKind,
+    /// Implicit (exact exponential) drag integration, stable for any c·dt/m; false = the original
+    /// explicit update. Default true.
+    #[serde(default = "d_true")]
+    pub implicit: bool,
+    /// Gravity on fibers (m/s²); buoyancy from the fibers' density relative to the fluid's is applied.
+    /// Default [0, 0, 0].
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// Penalty stiffness (N/m) pushing particles back inside the domain and out of obstacles. Default 0
+    /// (the fiber model's own default).
+    #[serde(default)]
+    pub penalty_stiffness: Option<f64>,
+}
+
+fn d_true() -> bool {
+    true
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Self {
+            two_way: true,
+            kernel: KernelKind::default(),
+            implicit: true,
+            gravity: [0.0; 3],
+            penalty_stiffness: None,
+        }
+    }
+}
+
+/// Drag laws.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DragLaw {
+    /// f = c·(u − v) with a constant `drag` coefficient c (kg/s) per particle (the original).
+    #[default]
+    Constant,
+    /// Anisotropic slender-body drag from `radius`, segment length and the fluid viscosity (Cox 1970).
+    SlenderBody,
+}
+
+/// Fiber time integrators.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Implicit (backward Euler), stable for stiff hair-like fibers. The default.
+    #[default]
+    Implicit,
+    /// Explicit symplectic Euler (the original).
+    Explicit,
+}
+
+/// The material of a fiber (shared by every strand a generator makes).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Fiber radius a (m); used by the slender-body drag, the buoyancy and the exported widths. Default 1e-4.
+    #[serde(default = "d_radius")]
+    pub radius: f64,
+    /// Material density (kg/m³). Default: the fluid's (neutrally buoyant). Mass per length = density·π·a².
+    #[serde(default)]
+    pub density: Option<f64>,
+    /// Mass per unit length (kg/m); overrides `density` when given.
+    #[serde(default)]
+    pub linear_density: Option<f64>,
+    /// Stretch spring stiffness (N/m per spring, i.e. EA/segment length). Default 100.
+    #[serde(default = "d_stretch")]
+    pub stretch_stiffness: f64,
+    /// Bending stiffness EI (N·m²). Default 0 (a flexible chain).
+    #[serde(default)]
+    pub bending_stiffness: f64,
+    /// Damping along each spring (N·s/m). Default 0.
+    #[serde(default)]
+    pub damping: f64,
+    /// Drag law. Default "constant".
+    #[serde(default)]
+    pub drag_law: DragLaw,
+    /// Drag coefficient c (kg/s per particle) of the "constant" law. Default 1e-3.
+    #[serde(default = "d_drag")]
+    pub drag: f64,
+    /// Time integrator. Default "implicit".
+    #[serde(default)]
+    pub integrator: Integrator,
+}
+
+fn d_radius() -> f64 {
+    1e-4
+}
+fn d_stretch() -> f64 {
+    100.0
+}
+fn d_drag() -> f64 {
+    1e-3
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self {
+            radius: d_radius(),
+            density: None,
+            linear_density: None,
+            stretch_stiffness: d_stretch(),
+            bending_stiffness: 0.0,
+            damping: 0.0,
+            drag_law: DragLaw::default(),
+            drag: d_drag(),
+            integrator: Integrator::default(),
+        }
+    }
+}
+
+/// A prescribed motion of one particle of each strand.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DriveSpec {
+    /// `x(t) = x₀ + amplitude·sin(2π·frequency·t + phase)`.
+    Sinusoid {
+        /// Index of the driven particle within its strand (negative counts from the end). Default 0.
+        #[serde(default)]
+        particle: i64,
+        /// Displacement amplitude (m) along x, y, z.
+        amplitude: [f64; 3],
+        /// Frequency (Hz), > 0.
+        frequency: f64,
+        /// Phase (rad). Default 0.
+        #[serde(default)]
+        phase: f64,
+    },
+    /// Moves at constant `velocity` from its initial position (from `start` s, until `stop` s).
+    Linear {
+        /// Index of the driven particle within its strand (negative counts from the end). Default 0.
+        #[serde(default)]
+        particle: i64,
+        /// Velocity (m/s).
+        velocity: [f64; 3],
+        /// Time (s) the motion starts. Default 0.
+        #[serde(default)]
+        start: f64,
+        /// Time (s) the motion stops (the particle then stays put). Default: never.
+        #[serde(default)]
+        stop: Option<f64>,
+    },
+    /// Piecewise-linear path through `points` (m) reached at `times` (s); holds the last point.
+    Path {
+        /// Index of the driven particle within its strand (negative counts from the end). Default 0.
+        #[serde(default)]
+        particle: i64,
+        /// Times (s), increasing.
+        times: Vec<f64>,
+        /// Positions (m), one per time.
+        points: Vec<[f64; 3]>,
+    },
+}
+
+/// Fibers, chosen by `type`: an explicit particle list or a generator.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum FiberSpec {
+    /// One fiber through the given particle positions.
+    Explicit {
+        /// Particle positions (m), at least 2.
+        positions: Vec<[f64; 3]>,
+        /// Indices of pinned (fixed) particles; negative counts from the end. Default none.
+        #[serde(default)]
+        pinned: Vec<i64>,
+        /// Prescribed motions.
+        #[serde(default)]
+        drive: Vec<DriveSpec>,
+        /// Material.
+        #[serde(default)]
+        material: Material,
+    },
+    /// A straight strand from `start` along `direction` of `length` with `particles` particles.
+    Strand {
+        /// First particle (m).
+        start: [f64; 3],
+        /// Direction (normalized for you).
+        direction: [f64; 3],
+        /// Length (m).
+        length: f64,
+        /// Particle count, ≥ 2.
+        particles: i64,
+        /// Pinned particle indices; negative counts from the end. Default none.
+        #[serde(default)]
+        pinned: Vec<i64>,
+        /// Prescribed motions.
+        #[serde(default)]
+        drive: Vec<DriveSpec>,
+        /// Material.
+        #[serde(default)]
+        material: Material,
+    },
+    /// A rope: a straight strand whose driven end (`drive`) pulls it through the fluid; same keys as `strand`.
+    Rope {
+        /// First particle (m).
+        start: [f64; 3],
+        /// Direction (normalized for you).
+        direction: [f64; 3],
+        /// Length (m).
+        length: f64,
+        /// Particle count, ≥ 2.
+        particles: i64,
+        /// Pinned particle indices. Default none.
+        #[serde(default)]
+        pinned: Vec<i64>,
+        /// Prescribed motions (a rope normally drives particle 0).
+        drive: Vec<DriveSpec>,
+        /// Material.
+        #[serde(default)]
+        material: Material,
+    },
+    /// A rectangular patch of strands rooted on a plane (hair, kelp): `count[0] × count[1]` strands
+    /// with roots spread evenly over `[root_min, root_max]`, all growing along `direction`.
+    Grid {
+        /// One corner of the root rectangle (m).
+        root_min: [f64; 3],
+        /// Opposite corner (m); the rectangle's extent along `direction` must be 0.
+        root_max: [f64; 3],
+        /// Strands along the two in-plane axes (in x, y, z order skipping the direction's axis).
+        count: [i64; 2],
+        /// Growth direction (normalized for you).
+        direction: [f64; 3],
+        /// Strand length (m).
+        length: f64,
+        /// Particles per strand, ≥ 2.
+        particles: i64,
+        /// Particles pinned at each root (1 = a hinge, 2 = a clamp). Default 2.
+        #[serde(default = "d_root_pins")]
+        root_pins: i64,
+        /// Prescribed motions applied to each strand (e.g. an oscillating root).
+        #[serde(default)]
+        drive: Vec<DriveSpec>,
+        /// Material.
+        #[serde(default)]
+        material: Material,
+    },
+    /// A bundle of pinned strands with roots at random inside a disk of `radius` around `root`.
+    Bundle {
+        /// Centre of the root disk (m).
+        root: [f64; 3],
+        /// Radius of the root disk (m).
+        radius: f64,
+        /// Number of strands, ≥ 1.
+        count: i64,
+        /// Growth direction (normalized for you).
+        direction: [f64; 3],
+        /// Strand length (m).
+        length: f64,
+        /// Particles per strand, ≥ 2.
+        particles: i64,
+        /// Particles pinned at each root. Default 2.
+        #[serde(default = "d_root_pins")]
+        root_pins: i64,
+        /// Seed of the root placement. Default 0.
+        #[serde(default)]
+        seed: u64,
+        /// Material.
+        #[serde(default)]
+        material: Material,
+    },
+    /// Free straight fibers placed at random (position and orientation) inside `[region_min, region_max]`.
+    Random {
+        /// Number of fibers, ≥ 1.
+        count: i64,
+        /// Fiber length (m).
+        length: f64,
+        /// Particles per fiber, ≥ 2.
+        particles: i64,
+        /// Lower corner of the region (m). Default: the domain's.
+        #[serde(default)]
+        region_min: Option<[f64; 3]>,
+        /// Upper corner of the region (m). Default: the domain's.
+        #[serde(default)]
+        region_max: Option<[f64; 3]>,
+        /// Seed. Default 0.
+        #[serde(default)]
+        seed: u64,
+        /// Material.
+        #[serde(default)]
+        material: Material,
+    },
+}
+
+fn d_root_pins() -> i64 {
+    2
+}
+
+/// Tracer integrators.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TracerIntegrator {
+    Rk2,
+    #[default]
+    Rk3,
+}
+
+/// Massless markers that show the flow.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Tracers {
+    /// Number of markers (constant for the whole run). Default 10000.
+    #[serde(default = "d_tracers")]
+    pub count: i64,
+    /// Seed of the random placement and respawns. Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Integrator. Default "rk3".
+    #[serde(default)]
+    pub integrator: TracerIntegrator,
+    /// Boxes `[[min], [max]]` (m) where markers that leave the domain or enter an obstacle are
+    /// respawned. Default: at inflow faces if any, else anywhere inside.
+    #[serde(default)]
+    pub sources: Vec<[[f64; 3]; 2]>,
+}
+
+fn d_tracers() -> i64 {
+    10_000
+}
+
+/// Time stepping and output frames.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Time {
+    /// Time step (s), > 0.
+    pub dt: f64,
+    /// Simulated duration (s), > 0.
+    pub end: f64,
+    /// Output frames per simulated second. Default 25. A frame is written every round(1/(fps·dt)) steps.
+    #[serde(default = "d_fps")]
+    pub fps: f64,
+}
+
+fn d_fps() -> f64 {
+    25.0
+}
+
+/// Output formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Format {
+    /// VTK files for ParaView (ImageData fluid, PolyData fibers and tracers, a .pvd collection).
+    Vtk,
+    /// One time-sampled USD stage for Houdini, Blender and Omniverse.
+    Usd,
+    /// An MP4 preview and a poster PNG.
+    Mp4,
+    /// NumPy .npz frames.
+    Npz,
+}
+
+/// What `fiberflow run` writes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Formats written. Default ["vtk", "usd", "mp4", "npz"].
+    #[serde(default = "d_formats")]
+    pub formats: Vec<Format>,
+    /// Run directory, relative to the working directory. Default "runs/<scene name>".
+    #[serde(default)]
+    pub dir: Option<String>,
+    /// Include the fluid grid (velocity, pressure, vorticity) in VTK and NPZ frames. Default true.
+    #[serde(default = "d_true")]
+    pub fluid: bool,
+    /// Preview video size in pixels (width, height). Default [960, 540].
+    #[serde(default = "d_video_size")]
+    pub video_size: [i64; 2],
+}
+
+fn d_formats() -> Vec<Format> {
+    vec![Format::Vtk, Format::Usd, Format::Mp4, Format::Npz]
+}
+fn d_video_size() -> [i64; 2] {
+    [960, 540]
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self {
+            formats: d_formats(),
+            dir: None,
+            fluid: true,
+            video_size: d_video_size(),
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! # fiberflow-scene
+//!
+//! The TOML scene format of fiberflow ([`format::Scene`]): parsing with serde (unknown keys and
+//! wrong types are errors), range and consistency checks, the JSON Schema of the format
+//! ([`schema_json`]), and the conversion into the core's parameters and initial state
+//! ([`build::build`]). Every error is one line naming the source, the line and column, and the key:
+//! `scenes/x.toml:12:1: fluid.viscosity: must be ≥ 0 (got -1)`.
+
+pub mod build;
+pub mod format;
+pub mod layout;
+pub mod locate;
+
+pub use build::{build, Built};
+pub use format::Scene;
+
+use std::fmt;
+
+/// A key path into the scene document: table keys and array indices.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Seg {
+    Key(String),
+    Index(usize),
+}
+
+/// Render a path as `fibers[2].material.radius`.
+pub fn path_string(path: &[Seg]) -> String {
+    let mut s = String::new();
+    for seg in path {
+        match seg {
+            Seg::Key(k) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(k);
+            }
+            Seg::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+/// Parse `fibers[2].material` back into segments.
+pub fn parse_path(s: &str) -> Vec<Seg> {
+    let mut out = Vec::new();
+    for part in s.split('.') {
+        if part.is_empty() || part == "?" {
+            continue;
+        }
+        let (key, rest) = match part.find('[') {
+            Some(p) => (&part[..p], &part[p..]),
+            None => (part, ""),
+        };
+        if !key.is_empty() {
+            out.push(Seg::Key(key.to_string()));
+        }
+        for idx in rest.split('[').filter(|x| !x.is_empty()) {
+            if let Ok(i) = idx.trim_end_matches(']').parse() {
+                out.push(Seg::Index(i));
+            }
+        }
+    }
+    out
+}
+
+/// A problem in a scene: where it is and what is wrong, printed on one line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneError {
+    /// File name or `<string>`.
+    pub source: String,
+    /// 1-based line and column, when known.
+    pub line: Option<(usize, usize)>,
+    /// Dotted key path (empty for syntax errors).
+    pub key: String,
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.source)?;
+        if let Some((l, c)) = self.line {
+            write!(f, ":{l}:{c}")?;
+        }
+        if !self.key.is_empty() {
+            write!(f, ": {}", self.key)?;
+        }
+        // One line, always: toml's messages may span several.
+        let msg: Vec<&str> = self.message.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+        write!(f, ": {}", msg.join(" "))
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// A validation failure before it is located in the text: the key path and the message.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Invalid {
+    pub path: Vec<Seg>,
+    pub message: String,
+}
+
+impl Invalid {
+    pub fn new(path: Vec<Seg>, message: impl Into<String>) -> Self {
+        Self {
+            path,
+            message: message.into(),
+        }
+    }
+}
+
+/// Where a scene came from, so errors can point into it.
+#[derive(Clone, Copy, Debug)]
+pub enum Text<'a> {
+    Toml(&'a str),
+    Json,
+}
+
+fn located(source: &str, text: Text<'_>, inv: Invalid) -> SceneError {
+    let line = match text {
+        Text::Toml(t) => locate::line_of(t, &inv.path),
+        Text::Json => None,
+    };
+    SceneError {
+        source: source.to_string(),
+        line,
+        key: path_string(&inv.path),
+        message: inv.message,
+    }
+}
+
+/// Parse TOML text (syntax, keys, types) without range checks.
+pub fn parse_toml(text: &str, source: &str) -> Result<Scene, SceneError> {
+    let de = toml::Deserializer::new(text);
+    serde_path_to_error::deserialize::<_, Scene>(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let line = inner
+            .span()
+            .map(|s| locate::line_col(text, s.start))
+            .or_else(|| locate::line_of(text, &parse_path(&path)));
+        SceneError {
+            source: source.to_string(),
+            line,
+            key: if path == "." { String::new() } else { path },
+            message: inner.message().to_string(),
+        }
+    })
+}
+
+/// Parse JSON text (e.g. a Python dict dumped by `json.dumps`).
+pub fn parse_json(text: &str, source: &str) -> Result<Scene, SceneError> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize::<_, Scene>(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        SceneError {
+            source: source.to_string(),
+            line: None,
+            key: if path == "." { String::new() } else { path },
+            message: e.into_inner().to_string(),
+        }
+    })
+}
+
+/// Parse and check a TOML scene, and build the simulation's parameters and initial state.
+pub fn load_toml(text: &str, source: &str) -> Result<(Scene, Built), SceneError> {
+    let scene = parse_toml(text, source)?;
+    let built = build(&scene, default_name(source)).map_err(|inv| located(source, Text::Toml(text), inv))?;
+    Ok((scene, built))
+}
+
+/// Parse and check a JSON scene and build it.
+pub fn load_json(text: &str, source: &str) -> Result<(Scene, Built), SceneError> {
+    let scene = parse_json(text, source)?;
+    let built = build(&scene, default_name(source)).map_err(|inv| located(source, Text::Json, inv))?;
+    Ok((scene, built))
+}
+
+/// A scene's name when it does not set one: the file stem.
+pub fn default_name(source: &str) -> &str {
+    let base = source.rsplit(['/', '\\']).next().unwrap_or(source);
+    let stem = base.strip_suffix(".toml").unwrap_or(base);
+    if stem.is_empty() || stem.starts_with('<') {
+        "scene"
+    } else {
+        stem
+    }
+}
+
+/// The JSON Schema (draft 7) of the scene format, pretty-printed.
+pub fn schema_json() -> String {
+    let schema = schemars::schema_for!(Scene);
+    serde_json::to_string_pretty(&schema).expect("schema serializes")
+}
