@@ -2,6 +2,8 @@
 
 use crate::{SceneError, SimulationError};
 use fiberflow_core::grid::{interp, Boundary, InflowProfile, Obstacle};
+use fiberflow_core::coupling::{drag_laws, DragLaw};
+use fiberflow_core::tracers::{TracerDomain, TracerSet};
 use fiberflow_core::{SimError, SimParams, SimState, Simulation as CoreSim};
 use fiberflow_scene::format::{Format, PressureSolverKind, Scene};
 use fiberflow_scene::{layout, Built};
@@ -64,7 +66,7 @@ pub fn summary(py: Python<'_>, b: &Built) -> PyResult<PyObject> {
     d.set_item("fps", b.fps)?;
     d.set_item("steps_per_frame", b.steps_per_frame)?;
     d.set_item("frames", b.frames)?;
-    d.set_item("fibers", b.fibers.len())?;
+    d.set_item("fibers", b.fiber_set.fiber_count())?;
     d.set_item("particles", b.fibers.iter().map(|f| f.positions.len()).sum::<usize>())?;
     d.set_item("tracers", b.tracers.as_ref().map_or(0, |t| t.count))?;
     d.set_item("memory_estimate_bytes", b.memory_bytes)?;
@@ -92,10 +94,6 @@ pub struct Simulation {
     pub initial: SimState,
     pub dt: f64,
     pub pool: Option<rayon::ThreadPool>,
-    /// Interim values for fiber/tracer parameters until the fiber model lands in the core.
-    pub coupling_c: f64,
-    pub stiffness: f64,
-    pub tracer_n: i64,
     pub last_step_s: f64,
 }
 
@@ -112,12 +110,11 @@ fn make_pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
 
 impl Simulation {
     fn build(scene: &Scene, built: Built, source: &str, threads: Option<usize>) -> PyResult<Self> {
-        let core = CoreSim::new(built.params.clone()).map_err(|e| scene_err(format!("{source}: {e}")))?;
+        let mut core = CoreSim::new(built.params.clone()).map_err(|e| scene_err(format!("{source}: {e}")))?;
+        core.state.fibers = built.fiber_set.clone();
+        seed_tracers(&mut core);
         let initial = core.state.clone();
         let scene_json = serde_json::to_string(scene).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let coupling_c = built.fibers.first().map_or(0.0, |f| f.material.drag);
-        let stiffness = built.fibers.first().map_or(0.0, |f| f.material.stretch_stiffness);
-        let tracer_n = built.tracers.as_ref().map_or(0, |t| t.count);
         Ok(Self {
             dt: built.dt,
             core,
@@ -126,9 +123,6 @@ impl Simulation {
             source: source.to_string(),
             initial,
             pool: make_pool(threads)?,
-            coupling_c,
-            stiffness,
-            tracer_n,
             last_step_s: 0.0,
         })
     }
@@ -183,6 +177,16 @@ impl Simulation {
             .filter(|&f| matches!(self.core.params.boundaries.faces[f], Boundary::Inflow { .. }))
             .collect()
     }
+}
+
+/// Place the tracers now (the core would at the first step), so frame 0 shows them.
+fn seed_tracers(core: &mut CoreSim) {
+    let tp = &core.params.tracers;
+    let dom = TracerDomain {
+        flags: &core.geometry.flags,
+        bc: &core.geometry.bc,
+    };
+    core.state.tracers = TracerSet::seeded(tp.count, tp.seed, &tp.source, &dom);
 }
 
 fn read_file(path: &str) -> PyResult<String> {
@@ -489,6 +493,13 @@ impl Simulation {
         d.set_item("pressure_residual", g.pressure.residual)?;
         d.set_item("pressure_converged", g.pressure.converged)?;
         d.set_item("viscosity_iterations", g.viscosity_iterations)?;
+        let c = &g.coupling;
+        d.set_item("impulse_on_fibers", (c.impulse_on_fibers[0], c.impulse_on_fibers[1], c.impulse_on_fibers[2]))?;
+        d.set_item("impulse_on_fluid", (c.impulse_on_fluid[0], c.impulse_on_fluid[1], c.impulse_on_fluid[2]))?;
+        d.set_item("impulse_on_walls", (c.impulse_on_walls[0], c.impulse_on_walls[1], c.impulse_on_walls[2]))?;
+        d.set_item("fiber_momentum", (g.fiber_momentum[0], g.fiber_momentum[1], g.fiber_momentum[2]))?;
+        d.set_item("fiber_max_strain", self.core.state.fibers.max_strain() as f64)?;
+        d.set_item("tracers_respawned", g.tracers_respawned)?;
         let st = PyDict::new(py);
         let mut total = 0.0;
         for (name, s) in &self.core.timers.last {
@@ -594,38 +605,56 @@ impl Simulation {
         Ok(())
     }
 
-    /// Drag coefficient c (kg/s per particle) of the fiber–fluid coupling.
+    /// Drag coefficient c (kg/s per particle) of the fiber–fluid coupling. Reading it gives the
+    /// constant-law c of the first fiber, or for slender-body fibers the equivalent normal drag per
+    /// particle ξ⊥·ℓ; setting it puts every fiber on the constant law with that c. None without fibers.
     #[getter]
-    fn get_coupling_coefficient(&self) -> f64 {
-        self.coupling_c
+    fn get_coupling_coefficient(&self) -> Option<f64> {
+        let f = &self.core.state.fibers;
+        let m = f.materials.first()?;
+        Some(match m.drag {
+            DragLaw::Constant { c } => c as f64,
+            DragLaw::SlenderBody => {
+                let len = f.rest_fiber_length(0);
+                let n = f.fiber_range(0).len().max(2);
+                let mu = self.core.params.fluid.density * self.core.params.fluid.viscosity;
+                let (_, perp) = drag_laws::cox1970(mu, m.radius, len);
+                (perp * len / (n - 1) as f32) as f64
+            }
+        })
     }
     #[setter]
     fn set_coupling_coefficient(&mut self, c: f64) -> PyResult<()> {
         if !(c >= 0.0 && c.is_finite()) {
             return Err(PyValueError::new_err(format!("coupling_coefficient must be ≥ 0 kg/s (got {c})")));
         }
-        self.coupling_c = c;
+        for m in &mut self.core.state.fibers.materials {
+            m.drag = DragLaw::Constant { c: c as f32 };
+        }
         Ok(())
     }
 
-    /// Stretch stiffness of every fiber spring (N/m).
+    /// Bending stiffness EI (N·m²) of the fibers: reading gives the first fiber's, setting sets
+    /// every fiber's. None without fibers.
     #[getter]
-    fn get_fiber_stiffness(&self) -> f64 {
-        self.stiffness
+    fn get_fiber_stiffness(&self) -> Option<f64> {
+        self.core.state.fibers.materials.first().map(|m| m.bending_stiffness as f64)
     }
     #[setter]
     fn set_fiber_stiffness(&mut self, k: f64) -> PyResult<()> {
         if !(k >= 0.0 && k.is_finite()) {
-            return Err(PyValueError::new_err(format!("fiber_stiffness must be ≥ 0 N/m (got {k})")));
+            return Err(PyValueError::new_err(format!("fiber_stiffness must be ≥ 0 N·m² (got {k})")));
         }
-        self.stiffness = k;
+        for m in &mut self.core.state.fibers.materials {
+            m.bending_stiffness = k as f32;
+        }
         Ok(())
     }
 
-    /// Number of tracer markers.
+    /// Number of tracer markers; setting it reseeds them all.
     #[getter]
-    fn get_tracer_count(&self) -> i64 {
-        self.tracer_n
+    fn get_tracer_count(&self) -> usize {
+        self.core.params.tracers.count
     }
     #[setter]
     fn set_tracer_count(&mut self, n: i64) -> PyResult<()> {
@@ -635,7 +664,8 @@ impl Simulation {
                 fiberflow_scene::build::MAX_TRACERS
             )));
         }
-        self.tracer_n = n;
+        self.core.params.tracers.count = n as usize;
+        seed_tracers(&mut self.core);
         Ok(())
     }
 
@@ -891,56 +921,90 @@ pub struct Fibers {
     sim: Py<Simulation>,
 }
 
+fn vec3_array<'py>(py: Python<'py>, v: &[[f32; 3]]) -> Bound<'py, PyAny> {
+    let flat: Vec<f32> = v.iter().flatten().copied().collect();
+    Array2::from_shape_vec((v.len(), 3), flat)
+        .expect("n×3")
+        .into_pyarray(py)
+        .into_any()
+}
+
 #[pymethods]
 impl Fibers {
     /// Number of fibers.
     #[getter]
     fn count(&self, py: Python<'_>) -> PyResult<usize> {
-        Ok(self.sim.bind(py).try_borrow().map_err(busy)?.built.fibers.len())
+        Ok(self.sim.bind(py).try_borrow().map_err(busy)?.core.state.fibers.fiber_count())
+    }
+    /// Number of particles over all fibers.
+    #[getter]
+    fn particle_count(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.sim.bind(py).try_borrow().map_err(busy)?.core.state.fibers.particle_count())
     }
     /// Particle positions (m), float32 (n, 3).
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        let pts: Vec<[f64; 3]> = s.built.fibers.iter().flat_map(|f| f.positions.iter().copied()).collect();
-        let mut a = Array2::<f32>::zeros((pts.len(), 3));
-        for (r, p) in pts.iter().enumerate() {
-            for c in 0..3 {
-                a[[r, c]] = p[c] as f32;
-            }
-        }
-        Ok(a.into_pyarray(py).into_any())
+        Ok(vec3_array(py, &s.core.state.fibers.pos))
     }
     /// Particle velocities (m/s), float32 (n, 3).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        let n: usize = s.built.fibers.iter().map(|f| f.positions.len()).sum();
-        Ok(Array2::<f32>::zeros((n, 3)).into_pyarray(py).into_any())
+        Ok(vec3_array(py, &s.core.state.fibers.vel))
     }
     /// Fiber `f` owns particles `offsets[f]..offsets[f+1]`; int64 (count+1,).
     #[getter]
     fn offsets<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        let mut o = vec![0i64];
-        for f in &s.built.fibers {
-            o.push(o.last().unwrap() + f.positions.len() as i64);
-        }
+        let o: Vec<i64> = s.core.state.fibers.offsets.iter().map(|&x| x as i64).collect();
         Ok(Array1::from_vec(o).into_pyarray(py).into_any())
     }
-    /// Spring tension (N) per particle (mean of its adjacent springs), float32 (n,).
+    /// Stretch-spring tension (N, positive when stretched) per particle: the mean over its one or
+    /// two adjacent segments; float32 (n,).
     #[getter]
     fn tension<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        let n: usize = s.built.fibers.iter().map(|f| f.positions.len()).sum();
-        Ok(Array1::<f32>::zeros(n).into_pyarray(py).into_any())
+        let f = &s.core.state.fibers;
+        let mut t = vec![0.0f32; f.pos.len()];
+        for fi in 0..f.fiber_count() {
+            let r = f.fiber_range(fi);
+            let m = &f.materials[fi];
+            let n = r.len();
+            let seg: Vec<f32> = (r.start..r.end.saturating_sub(1))
+                .map(|p| {
+                    let l0 = f.rest_length[p];
+                    let d = f.pos[p + 1];
+                    let a = f.pos[p];
+                    let l = ((d[0] - a[0]).powi(2) + (d[1] - a[1]).powi(2) + (d[2] - a[2]).powi(2)).sqrt();
+                    m.spring_constant(l0) * (l - l0)
+                })
+                .collect();
+            for q in 0..n {
+                let left = if q > 0 { Some(seg[q - 1]) } else { None };
+                let right = seg.get(q).copied();
+                t[r.start + q] = match (left, right) {
+                    (Some(a), Some(b)) => 0.5 * (a + b),
+                    (Some(a), None) | (None, Some(a)) => a,
+                    (None, None) => 0.0,
+                };
+            }
+        }
+        Ok(Array1::from_vec(t).into_pyarray(py).into_any())
     }
-    /// Fiber radius (m) per fiber, float32 (count,).
+    /// Radius (m) per fiber, float32 (count,).
     #[getter]
     fn radii<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        let r: Vec<f32> = s.built.fibers.iter().map(|f| f.material.radius as f32).collect();
+        let r: Vec<f32> = s.core.state.fibers.materials.iter().map(|m| m.radius).collect();
         Ok(Array1::from_vec(r).into_pyarray(py).into_any())
+    }
+    /// Global indices of pinned or driven particles, int64 (k,).
+    #[getter]
+    fn constrained<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.sim.bind(py).try_borrow().map_err(busy)?;
+        let c: Vec<i64> = s.core.state.fibers.constraints.iter().map(|c| c.particle as i64).collect();
+        Ok(Array1::from_vec(c).into_pyarray(py).into_any())
     }
 }
 
@@ -955,19 +1019,18 @@ impl Tracers {
     /// Number of markers.
     #[getter]
     fn count(&self, py: Python<'_>) -> PyResult<usize> {
-        let _s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        Ok(0)
+        Ok(self.sim.bind(py).try_borrow().map_err(busy)?.core.state.tracers.len())
     }
     /// Marker positions (m), float32 (n, 3).
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let _s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        Ok(Array2::<f32>::zeros((0, 3)).into_pyarray(py).into_any())
+        let s = self.sim.bind(py).try_borrow().map_err(busy)?;
+        Ok(vec3_array(py, s.core.state.tracers.positions()))
     }
-    /// Marker speeds |u| (m/s), float32 (n,).
+    /// Marker speeds over the last step (m/s), float32 (n,).
     #[getter]
     fn speeds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let _s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        Ok(Array1::<f32>::zeros(0).into_pyarray(py).into_any())
+        let s = self.sim.bind(py).try_borrow().map_err(busy)?;
+        Ok(Array1::from_vec(s.core.state.tracers.speeds().to_vec()).into_pyarray(py).into_any())
     }
 }

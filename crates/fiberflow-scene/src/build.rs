@@ -6,7 +6,10 @@
 
 use crate::format::*;
 use crate::{Invalid, Seg};
+use fiberflow_core::coupling::{CouplingMode, CouplingParams, DragIntegration, DragLaw as CoreDragLaw, Kernel};
+use fiberflow_core::fibers::{Drive, FiberIntegrator, FiberMaterial, FiberParams, FiberSet, StretchStiffness};
 use fiberflow_core::fluid::{AdvectionScheme, PressureSolver};
+use fiberflow_core::tracers::{TracerIntegrator as CoreTracerIntegrator, TracerParams, TracerSource};
 use fiberflow_core::grid::{Boundary, CellFlags, DomainBoundaries, GridDims, InflowProfile, Obstacle};
 use fiberflow_core::SimParams;
 
@@ -52,7 +55,8 @@ pub struct Built {
     pub base_acceleration: [f64; 3],
     pub oscillation: Option<([f64; 3], f64)>,
     pub fibers: Vec<FiberInit>,
-    pub coupling: Coupling,
+    /// The fibers as the core holds them (pins and drives set).
+    pub fiber_set: FiberSet,
     pub tracers: Option<Tracers>,
     pub output: Output,
     /// Estimated memory (bytes) of the whole simulation.
@@ -327,7 +331,7 @@ fn resolve_index(i: i64, n: usize, path: Vec<Seg>) -> Result<usize, Invalid> {
     Ok(r as usize)
 }
 
-fn material(m: &Material, fluid_density: f64, path: &[Seg]) -> Result<f64, Invalid> {
+fn material(m: &Material, path: &[Seg]) -> Result<f64, Invalid> {
     positive(m.radius, pi(path, &["radius"]))?;
     if let Some(d) = m.density {
         positive(d, pi(path, &["density"]))?;
@@ -335,12 +339,73 @@ fn material(m: &Material, fluid_density: f64, path: &[Seg]) -> Result<f64, Inval
     if let Some(l) = m.linear_density {
         positive(l, pi(path, &["linear_density"]))?;
     }
-    non_negative(m.stretch_stiffness, pi(path, &["stretch_stiffness"]))?;
+    if m.axial_rigidity.is_some() && m.spring_constant.is_some() {
+        return err(pi(path, &["spring_constant"]), "give either `axial_rigidity` or `spring_constant`, not both");
+    }
+    if let Some(ea) = m.axial_rigidity {
+        non_negative(ea, pi(path, &["axial_rigidity"]))?;
+    }
+    if let Some(k) = m.spring_constant {
+        non_negative(k, pi(path, &["spring_constant"]))?;
+    }
     non_negative(m.bending_stiffness, pi(path, &["bending_stiffness"]))?;
     non_negative(m.damping, pi(path, &["damping"]))?;
     non_negative(m.drag, pi(path, &["drag"]))?;
     let area = std::f64::consts::PI * m.radius * m.radius;
-    Ok(m.linear_density.unwrap_or_else(|| m.density.unwrap_or(fluid_density) * area))
+    Ok(m.linear_density.unwrap_or_else(|| m.density.unwrap_or(DEFAULT_FIBER_DENSITY) * area))
+}
+
+/// The core's material for a scene material of mass per length `lin` (kg/m).
+pub fn core_material(m: &Material, lin: f64, kernel: KernelKind) -> FiberMaterial {
+    FiberMaterial {
+        linear_density: lin as f32,
+        radius: m.radius as f32,
+        stretch: match (m.spring_constant, m.axial_rigidity) {
+            (Some(k), _) => StretchStiffness::SpringConstant(k as f32),
+            (None, ea) => StretchStiffness::AxialRigidity(ea.unwrap_or(DEFAULT_AXIAL_RIGIDITY) as f32),
+        },
+        stretch_damping: m.damping as f32,
+        bending_stiffness: m.bending_stiffness as f32,
+        drag: match m.drag_law {
+            DragLaw::SlenderBody => CoreDragLaw::SlenderBody,
+            DragLaw::Constant => CoreDragLaw::Constant { c: m.drag as f32 },
+        },
+        kernel: match kernel {
+            KernelKind::Trilinear => Kernel::Trilinear,
+            KernelKind::Peskin4 => Kernel::Peskin4,
+        },
+    }
+}
+
+/// The core's drive for a scene drive of a particle starting at `x0`; `end` is the scene's end time.
+fn core_drive(d: &DriveSpec, x0: [f64; 3], end: f64) -> Drive {
+    match d {
+        DriveSpec::Sinusoid {
+            amplitude,
+            frequency,
+            phase,
+            ..
+        } => Drive::Sinusoid {
+            amplitude: f32x3(*amplitude),
+            frequency: *frequency as f32,
+            phase: *phase as f32,
+        },
+        DriveSpec::Linear {
+            velocity, start, stop, ..
+        } => {
+            let stop = stop.unwrap_or(end.max(*start));
+            let t = stop - start;
+            let x1 = [x0[0] + velocity[0] * t, x0[1] + velocity[1] * t, x0[2] + velocity[2] * t];
+            Drive::Path {
+                times: vec![*start as f32, stop as f32],
+                points: vec![f32x3(x0), f32x3(x1)],
+            }
+        }
+        DriveSpec::Path { times, points, .. } => Drive::Path {
+            times: times.iter().map(|&t| t as f32).collect(),
+            points: points.iter().map(|&p| f32x3(p)).collect(),
+        },
+    }
 }
 
 fn drive(d: &DriveSpec, n: usize, path: &[Seg]) -> Result<(usize, DriveSpec), Invalid> {
@@ -394,7 +459,7 @@ fn drive(d: &DriveSpec, n: usize, path: &[Seg]) -> Result<(usize, DriveSpec), In
 }
 
 /// Expand one fiber spec into particle lists.
-fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3], fluid_density: f64) -> Result<Vec<FiberInit>, Invalid> {
+fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3]) -> Result<Vec<FiberInit>, Invalid> {
     let count_ok = |n: i64, key: &str| -> Result<usize, Invalid> {
         if n < 2 {
             return err(pi(path, &[key]), format!("a fiber needs at least 2 particles (got {n})"));
@@ -423,7 +488,7 @@ fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3], fluid_density: f6
     let mat_path = pi(path, &["material"]);
     let make = |positions: Vec<[f64; 3]>, pinned: &[i64], drives: &[DriveSpec], m: &Material| {
         let n = positions.len();
-        let lin = material(m, fluid_density, &mat_path)?;
+        let lin = material(m, &mat_path)?;
         let mut pins = Vec::new();
         for (q, &i) in pinned.iter().enumerate() {
             let mut pp = pi(path, &["pinned"]);
@@ -732,9 +797,12 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
 
     // Fibers.
     let mut fibers = Vec::new();
+    let mut made_per_spec = Vec::new();
     for (i, f) in s.fibers.iter().enumerate() {
         let path = vec![Seg::Key("fibers".into()), Seg::Index(i)];
-        for fiber in fibers_of(f, &path, extent, s.fluid.density)? {
+        let made = fibers_of(f, &path, extent)?;
+        made_per_spec.push(made.len());
+        for fiber in made {
             for (q, x) in fiber.positions.iter().enumerate() {
                 let tol = 1e-9 * extent.iter().cloned().fold(0.0, f64::max);
                 if (0..3).any(|a| x[a] < -tol || x[a] > extent[a] + tol) {
@@ -759,10 +827,34 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
             fibers.push(fiber);
         }
     }
-    let c = &s.coupling;
-    finite3(c.gravity, p(&["coupling", "gravity"]))?;
-    if let Some(k) = c.penalty_stiffness {
-        non_negative(k, p(&["coupling", "penalty_stiffness"]))?;
+    let fd = &s.fiber_dynamics;
+    finite3(fd.gravity, p(&["fiber_dynamics", "gravity"]))?;
+    non_negative(fd.penalty_stiffness, p(&["fiber_dynamics", "penalty_stiffness"]))?;
+    if !(1..=10_000).contains(&fd.substeps) {
+        return err(p(&["fiber_dynamics", "substeps"]), format!("must be 1 to 10000 (got {})", fd.substeps));
+    }
+    let mut fiber_set = FiberSet::new();
+    {
+        let mut f = 0;
+        for (i, &n_made) in made_per_spec.iter().enumerate() {
+            let path = vec![Seg::Key("fibers".into()), Seg::Index(i)];
+            for fi in &fibers[f..f + n_made] {
+                let pts: Vec<[f32; 3]> = fi.positions.iter().map(|&x| f32x3(x)).collect();
+                let m = core_material(&fi.material, fi.linear_density, s.coupling.kernel);
+                let id = fiber_set
+                    .add_fiber(&pts, m)
+                    .map_err(|e| Invalid::new(path.clone(), e.to_string()))?;
+                for &q in &fi.pinned {
+                    fiber_set.pin(id, q).map_err(|e| Invalid::new(path.clone(), e.to_string()))?;
+                }
+                for (q, d) in &fi.drives {
+                    fiber_set
+                        .drive(id, *q, core_drive(d, fi.positions[*q], s.time.end))
+                        .map_err(|e| Invalid::new(path.clone(), e.to_string()))?;
+                }
+            }
+            f += n_made;
+        }
     }
 
     // Tracers.
@@ -770,11 +862,19 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
         if !(0..=MAX_TRACERS).contains(&t.count) {
             return err(p(&["tracers", "count"]), format!("must be 0 to {MAX_TRACERS} (got {})", t.count));
         }
-        for (i, b) in t.sources.iter().enumerate() {
-            let path = vec![Seg::Key("tracers".into()), Seg::Key("sources".into()), Seg::Index(i)];
-            if (0..3).any(|a| !(b[1][a] > b[0][a])) {
-                return err(path, "a source box [[min], [max]] needs max > min on every axis");
+        match (t.source, t.region_min, t.region_max) {
+            (TracerSourceKind::Region, Some(lo), Some(hi)) => {
+                finite3(lo, p(&["tracers", "region_min"]))?;
+                finite3(hi, p(&["tracers", "region_max"]))?;
+                if (0..3).any(|a| !(hi[a] > lo[a])) {
+                    return err(p(&["tracers", "region_max"]), "must exceed region_min on every axis");
+                }
             }
+            (TracerSourceKind::Region, _, _) => {
+                return err(p(&["tracers", "source"]), "source \"region\" needs `region_min` and `region_max`");
+            }
+            (_, None, None) => {}
+            _ => return err(p(&["tracers", "source"]), "`region_min`/`region_max` need source = \"region\""),
         }
     }
 
@@ -824,6 +924,46 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
     params.fluid.pressure.sor_omega = sv.sor_omega as f32;
     params.fluid.viscosity_solver.tolerance = sv.viscosity_tolerance;
     params.fluid.viscosity_solver.max_iterations = sv.viscosity_max_iterations as usize;
+    params.coupling = CouplingParams {
+        mode: match s.coupling.mode {
+            CouplingModeKind::TwoWay => CouplingMode::TwoWay,
+            CouplingModeKind::OneWay => CouplingMode::OneWay,
+            CouplingModeKind::Off => CouplingMode::Off,
+        },
+        integration: match s.coupling.integration {
+            DragIntegrationKind::Exponential => DragIntegration::Exponential,
+            DragIntegrationKind::Explicit => DragIntegration::Explicit,
+        },
+    };
+    params.fibers = FiberParams {
+        gravity: f32x3(fd.gravity),
+        buoyancy: fd.buoyancy,
+        penalty_stiffness: fd.penalty_stiffness as f32,
+        integrator: match fd.integrator {
+            Integrator::Implicit => FiberIntegrator::ImplicitEuler,
+            Integrator::Explicit => FiberIntegrator::SymplecticEuler {
+                substeps: fd.substeps as u32,
+            },
+        },
+    };
+    if let Some(t) = &s.tracers {
+        params.tracers = TracerParams {
+            count: t.count as usize,
+            seed: t.seed,
+            integrator: match t.integrator {
+                TracerIntegrator::Rk2 => CoreTracerIntegrator::Rk2,
+                TracerIntegrator::Rk3 => CoreTracerIntegrator::Rk3,
+            },
+            source: match t.source {
+                TracerSourceKind::Auto => TracerSource::Auto,
+                TracerSourceKind::Interior => TracerSource::Interior,
+                TracerSourceKind::Region => TracerSource::Region {
+                    min: f32x3(t.region_min.unwrap_or([0.0; 3])),
+                    max: f32x3(t.region_max.unwrap_or(extent)),
+                },
+            },
+        };
+    }
     params.max_cfl = sv.max_cfl as f32;
     params.blowup_speed = sv.blowup_speed as f32;
     params.validate().map_err(|e| Invalid::new(vec![], e.to_string()))?;
@@ -840,7 +980,7 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
         base_acceleration: s.fluid.body_acceleration,
         oscillation,
         fibers,
-        coupling: s.coupling.clone(),
+        fiber_set,
         tracers: s.tracers.clone(),
         output: s.output.clone(),
         memory_bytes,

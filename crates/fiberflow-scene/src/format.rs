@@ -31,6 +31,9 @@ pub struct Scene {
     /// Fiber–fluid drag coupling.
     #[serde(default)]
     pub coupling: Coupling,
+    /// Gravity, contact penalty and time integration of all fibers.
+    #[serde(default)]
+    pub fiber_dynamics: FiberDynamics,
     /// Fibers: explicit particle lists or generators.
     #[serde(default)]
     pub fibers: Vec<FiberSpec>,
@@ -363,42 +366,97 @@ pub enum KernelKind {
     Peskin4,
 }
 
-/// Fiber–fluid coupling and forces acting on every fiber.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+/// Which way momentum flows between fibers and fluid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingModeKind {
+    /// Drag on the fibers and the equal and opposite force on the fluid.
+    #[default]
+    TwoWay,
+    /// The fluid drags the fibers; the fluid feels nothing.
+    OneWay,
+    /// No coupling.
+    Off,
+}
+
+/// Time integration of the drag over a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DragIntegrationKind {
+    /// Exact exponential two-body relaxation, stable for any c·dt/m.
+    #[default]
+    Exponential,
+    /// The original explicit update, J = dt·c·(u − v); unstable for c·dt/m ≳ 2.
+    Explicit,
+}
+
+/// Fiber–fluid drag coupling.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Coupling {
-    /// Whether the fibers push the fluid back (two-way). Default true.
-    #[serde(default = "d_true")]
-    pub two_way: bool,
-    /// Kernel used to interpolate fluid velocity and spread fiber forces. Default "trilinear".
+    /// "two_way" (default), "one_way" or "off".
+    #[serde(default)]
+    pub mode: CouplingModeKind,
+    /// Kernel used to interpolate the fluid velocity and spread fiber forces, for every fiber.
+    /// "trilinear" (default) or "peskin4".
     #[serde(default)]
     pub kernel: KernelKind,
-    /// Implicit (exact exponential) drag integration, stable for any c·dt/m; false = the original
-    /// explicit update. Default true.
-    #[serde(default = "d_true")]
-    pub implicit: bool,
-    /// Gravity on fibers (m/s²); buoyancy from the fibers' density relative to the fluid's is applied.
-    /// Default [0, 0, 0].
+    /// "exponential" (default) or "explicit".
+    #[serde(default)]
+    pub integration: DragIntegrationKind,
+}
+
+/// Fiber time integrators.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Linearized backward Euler with an O(n) banded solve per fiber; stable at any dt. The default.
+    #[default]
+    Implicit,
+    /// The original explicit symplectic Euler with `substeps` substeps per step.
+    Explicit,
+}
+
+/// Forces and integration shared by all fibers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FiberDynamics {
+    /// Gravity on fibers (m/s²). Default [0, 0, 0].
     #[serde(default)]
     pub gravity: [f64; 3],
-    /// Penalty stiffness (N/m) pushing particles back inside the domain and out of obstacles. Default 0
-    /// (the fiber model's own default).
+    /// Reduce gravity by buoyancy, factor 1 − ρ_fluid/ρ_fiber. Default true.
+    #[serde(default = "d_true")]
+    pub buoyancy: bool,
+    /// Penalty stiffness κ (1/s², N/m per kg) pushing particles back inside the domain and out of
+    /// obstacles; 0 disables it. Default 1e4.
+    #[serde(default = "d_penalty")]
+    pub penalty_stiffness: f64,
+    /// "implicit" (default) or "explicit".
     #[serde(default)]
-    pub penalty_stiffness: Option<f64>,
+    pub integrator: Integrator,
+    /// Substeps per step of the explicit integrator, ≥ 1. Default 1.
+    #[serde(default = "d_one")]
+    pub substeps: i64,
 }
 
 fn d_true() -> bool {
     true
 }
+fn d_penalty() -> f64 {
+    1e4
+}
+fn d_one() -> i64 {
+    1
+}
 
-impl Default for Coupling {
+impl Default for FiberDynamics {
     fn default() -> Self {
         Self {
-            two_way: true,
-            kernel: KernelKind::default(),
-            implicit: true,
             gravity: [0.0; 3],
-            penalty_stiffness: None,
+            buoyancy: true,
+            penalty_stiffness: d_penalty(),
+            integrator: Integrator::Implicit,
+            substeps: 1,
         }
     }
 }
@@ -407,62 +465,58 @@ impl Default for Coupling {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DragLaw {
-    /// f = c·(u − v) with a constant `drag` coefficient c (kg/s) per particle (the original).
+    /// Anisotropic slender-body drag from `radius`, the fiber length and the fluid viscosity
+    /// (Cox 1970). The default.
     #[default]
-    Constant,
-    /// Anisotropic slender-body drag from `radius`, segment length and the fluid viscosity (Cox 1970).
     SlenderBody,
-}
-
-/// Fiber time integrators.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Integrator {
-    /// Implicit (backward Euler), stable for stiff hair-like fibers. The default.
-    #[default]
-    Implicit,
-    /// Explicit symplectic Euler (the original).
-    Explicit,
+    /// f = c·(u − v) with a constant `drag` coefficient c (kg/s) per particle (the original).
+    Constant,
 }
 
 /// The material of a fiber (shared by every strand a generator makes).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
-    /// Fiber radius a (m); used by the slender-body drag, the buoyancy and the exported widths. Default 1e-4.
+    /// Fiber radius a (m): slender-body drag, buoyancy, contact distance, exported widths. Default 2.5e-4.
     #[serde(default = "d_radius")]
     pub radius: f64,
-    /// Material density (kg/m³). Default: the fluid's (neutrally buoyant). Mass per length = density·π·a².
+    /// Material density (kg/m³); mass per length = density·π·a². Default 1270 (a polymer thread).
     #[serde(default)]
     pub density: Option<f64>,
-    /// Mass per unit length (kg/m); overrides `density` when given.
+    /// Mass per unit length μ (kg/m); overrides `density` when given.
     #[serde(default)]
     pub linear_density: Option<f64>,
-    /// Stretch spring stiffness (N/m per spring, i.e. EA/segment length). Default 100.
-    #[serde(default = "d_stretch")]
-    pub stretch_stiffness: f64,
-    /// Bending stiffness EI (N·m²). Default 0 (a flexible chain).
+    /// Axial rigidity EA (N): each segment's spring constant is EA/rest length. Default 50.
+    /// Give either this or `spring_constant`.
     #[serde(default)]
+    pub axial_rigidity: Option<f64>,
+    /// The same stretch spring constant k (N/m) for every segment (the original model).
+    #[serde(default)]
+    pub spring_constant: Option<f64>,
+    /// Bending stiffness EI (N·m²). Default 1e-6; 0 gives a flexible chain (a rope).
+    #[serde(default = "d_bending")]
     pub bending_stiffness: f64,
     /// Damping along each spring (N·s/m). Default 0.
     #[serde(default)]
     pub damping: f64,
-    /// Drag law. Default "constant".
+    /// "slender_body" (default) or "constant".
     #[serde(default)]
     pub drag_law: DragLaw,
     /// Drag coefficient c (kg/s per particle) of the "constant" law. Default 1e-3.
     #[serde(default = "d_drag")]
     pub drag: f64,
-    /// Time integrator. Default "implicit".
-    #[serde(default)]
-    pub integrator: Integrator,
 }
 
+/// Default fiber density (kg/m³) when neither `density` nor `linear_density` is given.
+pub const DEFAULT_FIBER_DENSITY: f64 = 1270.0;
+/// Default axial rigidity EA (N).
+pub const DEFAULT_AXIAL_RIGIDITY: f64 = 50.0;
+
 fn d_radius() -> f64 {
-    1e-4
+    2.5e-4
 }
-fn d_stretch() -> f64 {
-    100.0
+fn d_bending() -> f64 {
+    1e-6
 }
 fn d_drag() -> f64 {
     1e-3
@@ -474,12 +528,12 @@ impl Default for Material {
             radius: d_radius(),
             density: None,
             linear_density: None,
-            stretch_stiffness: d_stretch(),
-            bending_stiffness: 0.0,
+            axial_rigidity: None,
+            spring_constant: None,
+            bending_stiffness: d_bending(),
             damping: 0.0,
             drag_law: DragLaw::default(),
             drag: d_drag(),
-            integrator: Integrator::default(),
         }
     }
 }
@@ -664,9 +718,24 @@ fn d_root_pins() -> i64 {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TracerIntegrator {
+    /// Midpoint rule.
     Rk2,
+    /// Ralston's third-order Runge–Kutta. The default.
     #[default]
     Rk3,
+}
+
+/// Where tracers (re)appear.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TracerSourceKind {
+    /// On inflow faces when there are any, else anywhere in the fluid. The default.
+    #[default]
+    Auto,
+    /// Anywhere in the fluid.
+    Interior,
+    /// Uniformly in the box `[region_min, region_max]`.
+    Region,
 }
 
 /// Massless markers that show the flow.
@@ -676,20 +745,29 @@ pub struct Tracers {
     /// Number of markers (constant for the whole run). Default 10000.
     #[serde(default = "d_tracers")]
     pub count: i64,
-    /// Seed of the random placement and respawns. Default 0.
-    #[serde(default)]
+    /// Seed of the random placement and respawns. Default 1.
+    #[serde(default = "d_seed")]
     pub seed: u64,
-    /// Integrator. Default "rk3".
+    /// "rk3" (default) or "rk2".
     #[serde(default)]
     pub integrator: TracerIntegrator,
-    /// Boxes `[[min], [max]]` (m) where markers that leave the domain or enter an obstacle are
-    /// respawned. Default: at inflow faces if any, else anywhere inside.
+    /// Where markers start and where those that leave the domain or enter an obstacle reappear:
+    /// "auto" (default), "interior" or "region".
     #[serde(default)]
-    pub sources: Vec<[[f64; 3]; 2]>,
+    pub source: TracerSourceKind,
+    /// Lower corner (m) of the "region" source.
+    #[serde(default)]
+    pub region_min: Option<[f64; 3]>,
+    /// Upper corner (m) of the "region" source.
+    #[serde(default)]
+    pub region_max: Option<[f64; 3]>,
 }
 
 fn d_tracers() -> i64 {
     10_000
+}
+fn d_seed() -> u64 {
+    1
 }
 
 /// Time stepping and output frames.

@@ -1,0 +1,83 @@
+"""fiberflow: thin fibers in incompressible flow, two-way coupled.
+
+The simulation itself is Rust (``fiberflow._core``); this package adds the scene gallery,
+exporters (``fiberflow.export``) and the command line (``fiberflow.cli``).
+
+>>> import fiberflow
+>>> sim = fiberflow.load("cavity")          # a gallery name or a path to a .toml scene
+>>> sim.step(10)
+>>> sim.fluid.u.shape                       # (nx+1, ny, nz), float32, indexed [i, j, k]
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ._core import (
+    Fibers,
+    Fluid,
+    SceneError,
+    Simulation,
+    SimulationError,
+    Tracers,
+    __version__,
+    check_toml,
+    schema_json,
+)
+
+__all__ = [
+    "Fibers",
+    "Fluid",
+    "SceneError",
+    "Simulation",
+    "SimulationError",
+    "Tracers",
+    "__version__",
+    "check_toml",
+    "gallery",
+    "gallery_dir",
+    "load",
+    "resolve_scene",
+    "schema_json",
+]
+
+
+def gallery_dir() -> Path:
+    """The folder holding the gallery scenes.
+
+    ``$FIBERFLOW_SCENES`` if set, else the ``scenes`` folder shipped in the package, else the
+    repository's ``scenes/`` (an editable/development install).
+    """
+    env = os.environ.get("FIBERFLOW_SCENES")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve().parent
+    for cand in (here / "scenes", here.parent.parent / "scenes"):
+        if cand.is_dir():
+            return cand
+    return here.parent.parent / "scenes"
+
+
+def gallery() -> list[str]:
+    """Names of the gallery scenes (sorted)."""
+    d = gallery_dir()
+    return sorted(p.stem for p in d.glob("*.toml")) if d.is_dir() else []
+
+
+def resolve_scene(name_or_path: str | os.PathLike[str]) -> Path:
+    """A gallery name or a path → the scene file's path. Raises SceneError if neither exists."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    if p.suffix != ".toml" and p.parent == Path("."):
+        cand = gallery_dir() / f"{p.name}.toml"
+        if cand.is_file():
+            return cand
+    names = ", ".join(gallery()) or "(none found)"
+    raise SceneError(f"{name_or_path}: no such scene file or gallery scene (gallery: {names})")
+
+
+def load(name_or_path: str | os.PathLike[str], threads: int | None = None) -> Simulation:
+    """Build a Simulation from a gallery name (``"cavity"``) or a scene file path."""
+    return Simulation.from_file(resolve_scene(name_or_path), threads=threads)

@@ -1,0 +1,171 @@
+"""Type stubs of the Rust extension ``fiberflow._core`` (see docs/python.md)."""
+
+from collections.abc import Callable
+from os import PathLike
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class SceneError(ValueError):
+    """A scene is invalid; the message is one line: ``source:line:col: key: what is wrong``."""
+
+class SimulationError(RuntimeError):
+    """The simulation blew up (NaN/Inf or a speed above ``solver.blowup_speed``) or refused a step."""
+
+def schema_json() -> str:
+    """The JSON Schema (draft 7) of the scene format."""
+
+def check_toml(text: str, source: str = "<string>") -> dict[str, Any]:
+    """Validate a TOML scene without allocating it; returns a summary (see ``Simulation.summary``)."""
+
+_F32 = npt.NDArray[np.float32]
+_ArrayLike = npt.ArrayLike
+
+class Fluid:
+    """The fluid of a simulation. Arrays are C-ordered float32 copies indexed ``[i, j, k]``, SI units."""
+
+    u: _F32
+    """x-face velocity (m/s), shape (nx+1, ny, nz); face (i, j, k) sits at (i·dx, (j+½)dx, (k+½)dx). Assignable."""
+    v: _F32
+    """y-face velocity (m/s), shape (nx, ny+1, nz). Assignable."""
+    w: _F32
+    """z-face velocity (m/s), shape (nx, ny, nz+1). Assignable."""
+    @property
+    def pressure(self) -> _F32:
+        """Cell-centred pressure (Pa), shape (nx, ny, nz)."""
+    @property
+    def kinetic_energy(self) -> float:
+        """½ρ∫|u|² (J) of the current field."""
+    def cell_velocity(self) -> _F32:
+        """Face velocities averaged to cell centres (m/s), shape (nx, ny, nz, 3)."""
+    def velocity_at(self, points: _ArrayLike) -> _F32:
+        """Trilinearly interpolated velocity (m/s) at ``points`` (n, 3) m; returns (n, 3)."""
+    def add_force(self, points: _ArrayLike, forces: _ArrayLike) -> None:
+        """Spread point forces (N, (n, 3)) at ``points`` (m, (n, 3)) into the fluid; applied next step."""
+
+class Fibers:
+    """All fibers: particles in contiguous arrays; fiber f owns ``offsets[f]:offsets[f+1]``."""
+
+    @property
+    def count(self) -> int:
+        """Number of fibers."""
+    @property
+    def positions(self) -> _F32:
+        """Particle positions (m), (n, 3)."""
+    @property
+    def velocities(self) -> _F32:
+        """Particle velocities (m/s), (n, 3)."""
+    @property
+    def offsets(self) -> npt.NDArray[np.int64]:
+        """(count+1,) int64."""
+    @property
+    def tension(self) -> _F32:
+        """Spring tension (N) per particle, (n,)."""
+    @property
+    def radii(self) -> _F32:
+        """Radius (m) per fiber, (count,)."""
+
+class Tracers:
+    """Massless markers."""
+
+    @property
+    def count(self) -> int: ...
+    @property
+    def positions(self) -> _F32:
+        """(n, 3) m."""
+    @property
+    def speeds(self) -> _F32:
+        """(n,) m/s."""
+
+class Simulation:
+    """A simulation built from a scene. Not thread-safe: guard concurrent access with a lock
+    (reads during a step in another thread raise RuntimeError "simulation is busy")."""
+
+    def __init__(self, scene: dict[str, Any] | str | PathLike[str], threads: int | None = None) -> None:
+        """``scene``: a dict with the TOML structure, or a path to a ``.toml`` file."""
+    @staticmethod
+    def from_file(path: str | PathLike[str], threads: int | None = None) -> Simulation: ...
+    @staticmethod
+    def from_toml(text: str, source: str = "<string>", threads: int | None = None) -> Simulation: ...
+    @staticmethod
+    def from_checkpoint(data: bytes, threads: int | None = None) -> Simulation: ...
+    def step(self, n: int = 1) -> None:
+        """Advance n steps of ``dt`` (releases the GIL). Raises SimulationError on blow-up."""
+    def run(
+        self,
+        until: float | None = None,
+        callback: Callable[[Simulation], object] | None = None,
+        every: int = 1,
+    ) -> int:
+        """Step until time ``until`` (s, default the scene's end), calling ``callback(sim)`` every
+        ``every`` steps; returns the steps taken."""
+    def reset(self) -> None:
+        """Back to the scene's initial state (parameters changed since are kept)."""
+    def checkpoint(self) -> bytes:
+        """The full state; ``restore`` + stepping gives bitwise-identical results."""
+    def restore(self, data: bytes) -> None: ...
+    def diagnostics(self) -> dict[str, Any]:
+        """max_divergence (1/s), kinetic_energy (J), momentum (kg·m/s ×3), cfl, substeps,
+        pressure_iterations, pressure_residual, pressure_converged, viscosity_iterations,
+        stage_ms (dict), step_ms, wall_ms_per_step, time, step."""
+    def summary(self) -> dict[str, Any]: ...
+    @property
+    def time(self) -> float:
+        """Simulated time (s)."""
+    @property
+    def step_count(self) -> int: ...
+    dt: float
+    """Time step (s), settable."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def description(self) -> str: ...
+    @property
+    def source(self) -> str: ...
+    @property
+    def end_time(self) -> float: ...
+    @property
+    def fps(self) -> float: ...
+    @property
+    def steps_per_frame(self) -> int: ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def output(self) -> dict[str, Any]: ...
+    @property
+    def scene(self) -> dict[str, Any]: ...
+    @property
+    def threads(self) -> int: ...
+    @property
+    def memory_bytes(self) -> int: ...
+    @property
+    def domain(self) -> dict[str, Any]:
+        """``dict(size=(Lx, Ly, Lz) m, resolution=(nx, ny, nz), dx=m)``."""
+    @property
+    def boundaries(self) -> dict[str, dict[str, Any]]:
+        """face name ("x_min".."z_max") → ``dict(type=..., ...)``."""
+    @property
+    def obstacles(self) -> list[dict[str, Any]]: ...
+    @property
+    def fluid(self) -> Fluid: ...
+    @property
+    def fibers(self) -> Fibers: ...
+    @property
+    def tracers(self) -> Tracers: ...
+    viscosity: float
+    """Kinematic viscosity (m²/s), ≥ 0."""
+    pressure_tolerance: float
+    """Relative residual of the pressure solve, in (0, 1)."""
+    pressure_solver: str
+    """"mgpcg" | "pcg" | "relaxation"."""
+    inflow_speed: float | None
+    """Largest inflow speed (m/s); setting it scales all inflow faces. None without inflow."""
+    coupling_coefficient: float
+    """Drag coefficient c (kg/s per particle), ≥ 0."""
+    fiber_stiffness: float
+    """Stretch stiffness (N/m), ≥ 0."""
+    tracer_count: int
+    """Number of tracers, 0 to 10 000 000."""
