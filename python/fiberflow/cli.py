@@ -1,0 +1,231 @@
+"""The ``fiberflow`` command line: run, list, check, info, schema, view.
+
+Exit codes: 0 success, 1 the simulation failed (blow-up), 2 a bad scene or bad options (nothing
+written), 130 interrupted by Ctrl-C (a checkpoint was written; the message says how to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def _err(msg: str) -> None:
+    print(f"fiberflow: error: {msg}", file=sys.stderr)
+
+
+def _human(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if n < 1024 or unit == "TiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n}"
+
+
+def _describe(s: dict[str, Any]) -> str:
+    nx, ny, nz = s["resolution"]
+    steps = (s["frames"] - 1) * s["steps_per_frame"]
+    return (f"{nx}×{ny}×{nz} cells of {s['dx'] * 1e3:.3g} mm, {s['fibers']} fibers ({s['particles']} particles), "
+            f"{s['tracers']} tracers, dt {s['dt']:g} s to {s['end']:g} s: {steps} steps, {s['frames']} frames")
+
+
+# ---- subcommands ----
+
+def cmd_run(a: argparse.Namespace) -> int:
+    from . import SceneError, SimulationError
+    from .runner import RunError, describe_outputs, resume_hint, run
+
+    try:
+        r = run(a.scene, frames=a.frames, out=a.out, formats=a.formats, threads=a.threads, resume=a.resume,
+                overwrite=a.overwrite, progress=not a.quiet, stop_after_steps=a.stop_after_steps)
+    except (SceneError, RunError, ValueError) as e:
+        _err(str(e))
+        return EXIT_USAGE
+    except SimulationError as e:
+        _err(str(e))
+        return EXIT_FAILED
+    if r.status == "interrupted":
+        print(f"\nInterrupted after frame {r.frames_done}; checkpoint saved to {r.out_dir / 'checkpoint.bin'}.\n"
+              f"Resume with:  {resume_hint(a.scene, r.out_dir)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    rate = r.steps / r.seconds if r.seconds > 0 else float("nan")
+    print(f"Done: {r.steps} steps in {r.seconds:.1f} s ({rate:.1f} steps/s).")
+    from . import Simulation
+
+    name = Simulation.from_file(_scene_path(a.scene)).name
+    print(describe_outputs(r.out_dir, r.files, name))
+    return EXIT_OK
+
+
+def _scene_path(scene: str) -> Path:
+    from . import resolve_scene
+
+    return resolve_scene(scene)
+
+
+def cmd_list(a: argparse.Namespace) -> int:
+    from . import SceneError, check_toml, gallery, gallery_dir
+
+    names = gallery()
+    if not names:
+        _err(f"no gallery scenes found in {gallery_dir()}")
+        return EXIT_FAILED
+    print(f"Gallery ({gallery_dir()}):")
+    for n in names:
+        p = gallery_dir() / f"{n}.toml"
+        try:
+            s = check_toml(p.read_text(encoding="utf-8"), str(p))
+            nx, ny, nz = s["resolution"]
+            print(f"  {n:<20} {nx}×{ny}×{nz}, {s['fibers']:>3} fibers, {s['tracers']:>6} tracers  {s['description']}")
+        except SceneError as e:
+            print(f"  {n:<20} INVALID: {e}")
+    return EXIT_OK
+
+
+def cmd_check(a: argparse.Namespace) -> int:
+    from . import SceneError, check_toml
+
+    try:
+        p = _scene_path(a.scene)
+        s = check_toml(p.read_text(encoding="utf-8"), str(p))
+    except SceneError as e:
+        _err(str(e))
+        return EXIT_USAGE
+    print(f"{p}: ok — {s['name']}: {_describe(s)}; about {_human(s['memory_estimate_bytes'])}")
+    return EXIT_OK
+
+
+def cmd_info(a: argparse.Namespace) -> int:
+    from . import SceneError, Simulation, SimulationError
+
+    try:
+        p = _scene_path(a.scene)
+        sim = Simulation.from_file(p, threads=a.threads)
+    except SceneError as e:
+        _err(str(e))
+        return EXIT_USAGE
+    s = sim.summary()
+    print(f"{s['name']}: {s['description']}")
+    print(f"  scene       {p}")
+    print(f"  grid        {_describe(s)}")
+    size = s["size"]
+    print(f"  domain      {size[0]:g} × {size[1]:g} × {size[2]:g} m, {s['cells']} cells")
+    print(f"  memory      estimate {_human(s['memory_estimate_bytes'])}; measured fluid state + workspace "
+          f"{_human(sim.memory_bytes)} ({sim.memory_bytes / s['cells']:.0f} B/cell)")
+    print(f"  threads     {sim.threads}")
+    try:
+        sim.step(a.warmup)
+        stage_tot: dict[str, float] = {}
+        t0 = time.perf_counter()
+        for _ in range(a.steps):
+            sim.step(1)
+            for k, v in sim.diagnostics()["stage_ms"].items():
+                stage_tot[k] = stage_tot.get(k, 0.0) + v
+        ms = (time.perf_counter() - t0) * 1e3 / a.steps
+    except SimulationError as e:
+        _err(str(e))
+        return EXIT_FAILED
+    d = sim.diagnostics()
+    print(f"  speed       {ms:.2f} ms/step over {a.steps} steps (after {a.warmup} warm-up), "
+          f"{1e3 / ms:.1f} steps/s; a full run of {(s['frames'] - 1) * s['steps_per_frame']} steps ≈ "
+          f"{ms * (s['frames'] - 1) * s['steps_per_frame'] / 1e3:.1f} s of stepping")
+    print("  stages      " + ", ".join(f"{k} {v / a.steps:.2f}" for k, v in stage_tot.items()) + " (ms/step)")
+    print(f"  last step   pressure {d['pressure_iterations']} it (residual {d['pressure_residual']:.1e}), "
+          f"max |div u| {d['max_divergence']:.2e} 1/s, CFL {d['cfl']:.2f}, KE {d['kinetic_energy']:.3e} J")
+    return EXIT_OK
+
+
+def cmd_schema(a: argparse.Namespace) -> int:
+    from . import schema_json
+    from ._io import write_text
+
+    text = schema_json() + "\n"
+    if a.out:
+        write_text(a.out, text)
+        print(f"wrote {a.out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _add_view(sub: Any) -> None:
+    p = sub.add_parser("view", help="live interactive viewer in the browser")
+    try:
+        from . import viewer  # type: ignore[attr-defined]
+    except ImportError as e:
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+        p.set_defaults(func=lambda a: _no_viewer(e))
+        return
+    viewer.add_arguments(p)
+    p.set_defaults(func=viewer.main)
+
+
+def _no_viewer(e: ImportError) -> int:
+    _err(f"the viewer is not available: fiberflow.viewer could not be imported ({e})")
+    return EXIT_USAGE
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="fiberflow", description="Thin fibers in incompressible flow: run, inspect and "
+                                 "export simulations.")
+    from . import __version__
+
+    ap.add_argument("--version", action="version", version=f"fiberflow {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run a scene and export it")
+    p.add_argument("scene", help="a gallery name (see `fiberflow list`) or a .toml path")
+    p.add_argument("--frames", type=int, help="number of frames to write, the initial one included "
+                   "(default: the scene's end time × fps + 1)")
+    p.add_argument("--out", help="run directory (default: the scene's output.dir or runs/<name>)")
+    p.add_argument("--formats", help="comma-separated: vtk,usd,mp4,npz (default: the scene's output.formats)")
+    p.add_argument("--threads", type=int, help="worker threads (default: all cores)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted run from its checkpoint")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run directory")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--stop-after-steps", type=int, help=argparse.SUPPRESS)  # tests: behave as if Ctrl-C came
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("list", help="list the gallery scenes")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("check", help="validate a scene (writes nothing)")
+    p.add_argument("scene")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("info", help="grid, memory and measured ms per step of a scene")
+    p.add_argument("scene")
+    p.add_argument("--steps", type=int, default=10, help="steps to time (default 10)")
+    p.add_argument("--warmup", type=int, default=2, help="steps before timing (default 2)")
+    p.add_argument("--threads", type=int)
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of the scene format")
+    p.add_argument("--out", help="write it to this file instead")
+    p.set_defaults(func=cmd_schema)
+
+    _add_view(sub)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("\nfiberflow: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
