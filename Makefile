@@ -1,15 +1,56 @@
 # fiberflow: the two Quick-start targets (see README) and their pieces.
-.PHONY: demo test test-rust bench
+#
+#   make demo   set everything up (venv, pip packages, Rust build of the Python package) and run
+#               the hair-in-current scene, writing VTK, USD, MP4 and NPZ outputs to runs/
+#   make test   Rust: fmt --check, clippy -D warnings, every cargo test in release;
+#               then the Python package's clippy and the Python tests (pytest)
+.PHONY: demo test test-rust test-py lint-py-crate setup-system setup-py build-py bench clean-py
 
-demo:
-	cargo run --release -p fiberflow-core --example demo
+PYTHON ?= python3
+VENV ?= .venv
+VPY := $(VENV)/bin/python
+VENV_ABS := $(abspath $(VENV))
+REQS := python/requirements-dev.txt
+STAMP := $(VENV)/.fiberflow-requirements.stamp
+DEMO_SCENE ?= hair-in-current
 
-test: test-rust
+demo: build-py
+	$(VPY) -m fiberflow run $(DEMO_SCENE) --overwrite
+
+test: test-rust test-py
 
 test-rust:
 	cargo fmt --all --check
 	cargo clippy --release --all-targets -- -D warnings
 	cargo test --release
 
+test-py: build-py lint-py-crate
+	$(VPY) -m pytest -q python/tests
+
+# The PyO3 crate is not a default workspace member (it needs a Python interpreter): lint it here.
+lint-py-crate: setup-py
+	PYO3_PYTHON=$(VENV_ABS)/bin/python cargo clippy --release -p fiberflow-py -- -D warnings
+
+# Hook for system packages the tests need (e.g. the viewer's apt chromium): extend this target.
+setup-system:
+	@true
+
+# The virtual environment with every Python package of $(REQS) (one list for the whole project:
+# the viewer appends its packages there). Re-installed when that file changes.
+setup-py: setup-system $(STAMP)
+
+$(STAMP): $(REQS)
+	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install -q --upgrade pip
+	$(VPY) -m pip install -q -r $(REQS)
+	touch $@
+
+# Build the Rust extension (release) and install the package into the venv in editable mode.
+build-py: setup-py
+	VIRTUAL_ENV=$(VENV_ABS) PATH="$(VENV_ABS)/bin:$$PATH" $(VENV)/bin/maturin develop --release -q
+
 bench:
 	cargo bench -p fiberflow-core --bench fluid
+
+clean-py:
+	rm -rf $(VENV) python/fiberflow/_core*.so

@@ -809,8 +809,8 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
                     return err(
                         path,
                         format!(
-                            "fiber outside the domain: particle {q} at ({:.4}, {:.4}, {:.4}) m is outside [0, {:?}] m",
-                            x[0], x[1], x[2], extent
+                            "fiber outside the domain: particle {q} at ({:.4}, {:.4}, {:.4}) m is outside [0, {:.4}] × [0, {:.4}] × [0, {:.4}] m",
+                            x[0], x[1], x[2], extent[0], extent[1], extent[2]
                         ),
                     );
                 }

@@ -130,6 +130,15 @@ fn located(source: &str, text: Text<'_>, inv: Invalid) -> SceneError {
 
 /// Parse TOML text (syntax, keys, types) without range checks.
 pub fn parse_toml(text: &str, source: &str) -> Result<Scene, SceneError> {
+    // Syntax first, so that a syntax error is reported as one.
+    if let Err(e) = text.parse::<toml::Table>() {
+        return Err(SceneError {
+            source: source.to_string(),
+            line: e.span().map(|s| locate::line_col(text, s.start)),
+            key: String::new(),
+            message: format!("TOML syntax error: {}", e.message()),
+        });
+    }
     let de = toml::Deserializer::new(text);
     serde_path_to_error::deserialize::<_, Scene>(de).map_err(|e| {
         let path = e.path().to_string();
@@ -141,8 +150,8 @@ pub fn parse_toml(text: &str, source: &str) -> Result<Scene, SceneError> {
         SceneError {
             source: source.to_string(),
             line,
-            key: if path == "." { String::new() } else { path },
             message: inner.message().to_string(),
+            key: if path == "." { String::new() } else { path },
         }
     })
 }
