@@ -29,7 +29,7 @@ test-py: build-py lint-py-crate
 
 # The PyO3 crate is not a default workspace member (it needs a Python interpreter): lint it here.
 lint-py-crate: setup-py
-	PYO3_PYTHON=$(VENV_ABS)/bin/python cargo clippy --release -p fiberflow-py -- -D warnings
+	PYO3_PYTHON=$(VENV_ABS)/bin/python cargo clippy --release -p fiberflow-py --no-deps -- -D warnings
 
 # Hook for system packages the tests need (e.g. the viewer's apt chromium): extend this target.
 setup-system:

@@ -12,8 +12,18 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-create_exception!(_core, SceneError, PyValueError, "A scene file or dict is invalid (one-line message naming key and line).");
-create_exception!(_core, SimulationError, PyRuntimeError, "The simulation blew up or failed at run time.");
+create_exception!(
+    _core,
+    SceneError,
+    PyValueError,
+    "A scene file or dict is invalid (one-line message naming key and line)."
+);
+create_exception!(
+    _core,
+    SimulationError,
+    PyRuntimeError,
+    "The simulation blew up or failed at run time."
+);
 
 /// The JSON Schema of the scene format.
 #[pyfunction]

@@ -1,8 +1,8 @@
 //! `fiberflow.Simulation` and its `fluid`, `fibers` and `tracers` views.
 
 use crate::{SceneError, SimulationError};
-use fiberflow_core::grid::{interp, Boundary, InflowProfile, Obstacle};
 use fiberflow_core::coupling::{drag_laws, DragLaw};
+use fiberflow_core::grid::{interp, Boundary, InflowProfile, Obstacle};
 use fiberflow_core::tracers::{TracerDomain, TracerSet};
 use fiberflow_core::{SimError, SimParams, SimState, Simulation as CoreSim};
 use fiberflow_scene::format::{Format, PressureSolverKind, Scene};
@@ -304,7 +304,9 @@ impl Simulation {
     fn restore(&mut self, data: &[u8]) -> PyResult<()> {
         let cp = decode_checkpoint(data)?;
         if cp.scene_json != self.scene_json {
-            return Err(PyValueError::new_err("restore: the checkpoint belongs to a different scene"));
+            return Err(PyValueError::new_err(
+                "restore: the checkpoint belongs to a different scene",
+            ));
         }
         self.apply_checkpoint(cp)
     }
@@ -494,10 +496,22 @@ impl Simulation {
         d.set_item("pressure_converged", g.pressure.converged)?;
         d.set_item("viscosity_iterations", g.viscosity_iterations)?;
         let c = &g.coupling;
-        d.set_item("impulse_on_fibers", (c.impulse_on_fibers[0], c.impulse_on_fibers[1], c.impulse_on_fibers[2]))?;
-        d.set_item("impulse_on_fluid", (c.impulse_on_fluid[0], c.impulse_on_fluid[1], c.impulse_on_fluid[2]))?;
-        d.set_item("impulse_on_walls", (c.impulse_on_walls[0], c.impulse_on_walls[1], c.impulse_on_walls[2]))?;
-        d.set_item("fiber_momentum", (g.fiber_momentum[0], g.fiber_momentum[1], g.fiber_momentum[2]))?;
+        d.set_item(
+            "impulse_on_fibers",
+            (c.impulse_on_fibers[0], c.impulse_on_fibers[1], c.impulse_on_fibers[2]),
+        )?;
+        d.set_item(
+            "impulse_on_fluid",
+            (c.impulse_on_fluid[0], c.impulse_on_fluid[1], c.impulse_on_fluid[2]),
+        )?;
+        d.set_item(
+            "impulse_on_walls",
+            (c.impulse_on_walls[0], c.impulse_on_walls[1], c.impulse_on_walls[2]),
+        )?;
+        d.set_item(
+            "fiber_momentum",
+            (g.fiber_momentum[0], g.fiber_momentum[1], g.fiber_momentum[2]),
+        )?;
         d.set_item("fiber_max_strain", self.core.state.fibers.max_strain() as f64)?;
         d.set_item("tracers_respawned", g.tracers_respawned)?;
         let st = PyDict::new(py);
@@ -536,7 +550,9 @@ impl Simulation {
     #[setter]
     fn set_pressure_tolerance(&mut self, tol: f64) -> PyResult<()> {
         if !(tol > 0.0 && tol < 1.0) {
-            return Err(PyValueError::new_err(format!("pressure_tolerance must be in (0, 1) (got {tol})")));
+            return Err(PyValueError::new_err(format!(
+                "pressure_tolerance must be in (0, 1) (got {tol})"
+            )));
         }
         self.core.params.fluid.pressure.tolerance = tol;
         Ok(())
@@ -584,7 +600,9 @@ impl Simulation {
     #[setter]
     fn set_inflow_speed(&mut self, value: f64) -> PyResult<()> {
         if !(value >= 0.0 && value.is_finite()) {
-            return Err(PyValueError::new_err(format!("inflow_speed must be ≥ 0 m/s (got {value})")));
+            return Err(PyValueError::new_err(format!(
+                "inflow_speed must be ≥ 0 m/s (got {value})"
+            )));
         }
         let faces = self.inflow_faces();
         if faces.is_empty() {
@@ -626,7 +644,9 @@ impl Simulation {
     #[setter]
     fn set_coupling_coefficient(&mut self, c: f64) -> PyResult<()> {
         if !(c >= 0.0 && c.is_finite()) {
-            return Err(PyValueError::new_err(format!("coupling_coefficient must be ≥ 0 kg/s (got {c})")));
+            return Err(PyValueError::new_err(format!(
+                "coupling_coefficient must be ≥ 0 kg/s (got {c})"
+            )));
         }
         for m in &mut self.core.state.fibers.materials {
             m.drag = DragLaw::Constant { c: c as f32 };
@@ -638,12 +658,19 @@ impl Simulation {
     /// every fiber's. None without fibers.
     #[getter]
     fn get_fiber_stiffness(&self) -> Option<f64> {
-        self.core.state.fibers.materials.first().map(|m| m.bending_stiffness as f64)
+        self.core
+            .state
+            .fibers
+            .materials
+            .first()
+            .map(|m| m.bending_stiffness as f64)
     }
     #[setter]
     fn set_fiber_stiffness(&mut self, k: f64) -> PyResult<()> {
         if !(k >= 0.0 && k.is_finite()) {
-            return Err(PyValueError::new_err(format!("fiber_stiffness must be ≥ 0 N·m² (got {k})")));
+            return Err(PyValueError::new_err(format!(
+                "fiber_stiffness must be ≥ 0 N·m² (got {k})"
+            )));
         }
         for m in &mut self.core.state.fibers.materials {
             m.bending_stiffness = k as f32;
@@ -726,7 +753,8 @@ fn face_array<'py>(py: Python<'py>, s: &Simulation, axis: usize) -> PyResult<Bou
     let d = s.core.params.grid;
     let shape = d.face_shape(axis);
     let c = layout::to_c_order(&s.core.state.fluid.vel.c[axis], shape);
-    let a = Array3::from_shape_vec((shape[0], shape[1], shape[2]), c).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let a = Array3::from_shape_vec((shape[0], shape[1], shape[2]), c)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     Ok(a.into_pyarray(py).into_any())
 }
 
@@ -743,7 +771,10 @@ fn set_face_array(s: &mut Simulation, axis: usize, arr: PyArrayLike3<'_, f32, Al
     }
     let v = arr.as_array();
     if v.iter().any(|x| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!("{} must be finite", ["u", "v", "w"][axis])));
+        return Err(PyValueError::new_err(format!(
+            "{} must be finite",
+            ["u", "v", "w"][axis]
+        )));
     }
     let c: Vec<f32> = v.iter().copied().collect(); // logical C order
     layout::from_c_order(&c, shape, &mut s.core.state.fluid.vel.c[axis]);
@@ -753,9 +784,15 @@ fn set_face_array(s: &mut Simulation, axis: usize, arr: PyArrayLike3<'_, f32, Al
 fn points_of(arr: &PyArrayLike2<'_, f64, AllowTypeChange>, what: &str) -> PyResult<Vec<[f32; 3]>> {
     let v = arr.as_array();
     if v.ncols() != 3 {
-        return Err(PyValueError::new_err(format!("{what} must have shape (n, 3) (got {:?})", v.shape())));
+        return Err(PyValueError::new_err(format!(
+            "{what} must have shape (n, 3) (got {:?})",
+            v.shape()
+        )));
     }
-    Ok(v.rows().into_iter().map(|r| [r[0] as f32, r[1] as f32, r[2] as f32]).collect())
+    Ok(v.rows()
+        .into_iter()
+        .map(|r| [r[0] as f32, r[1] as f32, r[2] as f32])
+        .collect())
 }
 
 #[pymethods]
@@ -868,14 +905,14 @@ impl Fluid {
         // Force density (m/s²) on a face = F·weight / (ρ·dx³).
         let inv_mass = 1.0 / (s.core.params.fluid.density * d.dx * d.dx * d.dx);
         for (p, f) in pts.iter().zip(&fs) {
-            for axis in 0..3 {
+            for (axis, &fa) in f.iter().enumerate() {
                 interp::spread_face(
                     &mut s.core.state.fluid.force.c[axis],
                     &d,
                     axis,
                     *p,
                     periodic,
-                    f[axis] * inv_mass,
+                    fa * inv_mass,
                 );
             }
         }
@@ -934,12 +971,28 @@ impl Fibers {
     /// Number of fibers.
     #[getter]
     fn count(&self, py: Python<'_>) -> PyResult<usize> {
-        Ok(self.sim.bind(py).try_borrow().map_err(busy)?.core.state.fibers.fiber_count())
+        Ok(self
+            .sim
+            .bind(py)
+            .try_borrow()
+            .map_err(busy)?
+            .core
+            .state
+            .fibers
+            .fiber_count())
     }
     /// Number of particles over all fibers.
     #[getter]
     fn particle_count(&self, py: Python<'_>) -> PyResult<usize> {
-        Ok(self.sim.bind(py).try_borrow().map_err(busy)?.core.state.fibers.particle_count())
+        Ok(self
+            .sim
+            .bind(py)
+            .try_borrow()
+            .map_err(busy)?
+            .core
+            .state
+            .fibers
+            .particle_count())
     }
     /// Particle positions (m), float32 (n, 3).
     #[getter]
@@ -1003,7 +1056,14 @@ impl Fibers {
     #[getter]
     fn constrained<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        let c: Vec<i64> = s.core.state.fibers.constraints.iter().map(|c| c.particle as i64).collect();
+        let c: Vec<i64> = s
+            .core
+            .state
+            .fibers
+            .constraints
+            .iter()
+            .map(|c| c.particle as i64)
+            .collect();
         Ok(Array1::from_vec(c).into_pyarray(py).into_any())
     }
 }
@@ -1031,6 +1091,8 @@ impl Tracers {
     #[getter]
     fn speeds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.sim.bind(py).try_borrow().map_err(busy)?;
-        Ok(Array1::from_vec(s.core.state.tracers.speeds().to_vec()).into_pyarray(py).into_any())
+        Ok(Array1::from_vec(s.core.state.tracers.speeds().to_vec())
+            .into_pyarray(py)
+            .into_any())
     }
 }

@@ -9,8 +9,8 @@ use crate::{Invalid, Seg};
 use fiberflow_core::coupling::{CouplingMode, CouplingParams, DragIntegration, DragLaw as CoreDragLaw, Kernel};
 use fiberflow_core::fibers::{Drive, FiberIntegrator, FiberMaterial, FiberParams, FiberSet, StretchStiffness};
 use fiberflow_core::fluid::{AdvectionScheme, PressureSolver};
-use fiberflow_core::tracers::{TracerIntegrator as CoreTracerIntegrator, TracerParams, TracerSource};
 use fiberflow_core::grid::{Boundary, CellFlags, DomainBoundaries, GridDims, InflowProfile, Obstacle};
+use fiberflow_core::tracers::{TracerIntegrator as CoreTracerIntegrator, TracerParams, TracerSource};
 use fiberflow_core::SimParams;
 
 /// Bytes per grid cell assumed by the memory estimate: the fluid state and all solver workspace
@@ -165,7 +165,10 @@ fn grid(d: &Domain) -> Result<GridDims, Invalid> {
             if n < 2 {
                 return err(
                     p(&["domain", "resolution"]),
-                    format!("grid too small: at least 2 cells per axis (got {n} along {})", ["x", "y", "z"][a]),
+                    format!(
+                        "grid too small: at least 2 cells per axis (got {n} along {})",
+                        ["x", "y", "z"][a]
+                    ),
                 );
             }
         }
@@ -182,7 +185,10 @@ fn grid(d: &Domain) -> Result<GridDims, Invalid> {
             }
             if let Some(dx) = dx {
                 if ((dx - dx0) / dx0).abs() > 1e-6 {
-                    return err(p(&["domain", "dx"]), format!("= {dx} disagrees with size/resolution = {dx0}"));
+                    return err(
+                        p(&["domain", "dx"]),
+                        format!("= {dx} disagrees with size/resolution = {dx0}"),
+                    );
                 }
             }
             ([res[0] as usize, res[1] as usize, res[2] as usize], dx0)
@@ -201,11 +207,17 @@ fn grid(d: &Domain) -> Result<GridDims, Invalid> {
                 if r < 2.0 {
                     return err(
                         p(&["domain", "dx"]),
-                        format!("grid too small: at least 2 cells per axis (got {r} along {})", ["x", "y", "z"][a]),
+                        format!(
+                            "grid too small: at least 2 cells per axis (got {r} along {})",
+                            ["x", "y", "z"][a]
+                        ),
                     );
                 }
                 if r > 1e6 {
-                    return err(p(&["domain", "dx"]), format!("grid too large: {r} cells along one axis"));
+                    return err(
+                        p(&["domain", "dx"]),
+                        format!("grid too large: {r} cells along one axis"),
+                    );
                 }
                 n[a] = r as usize;
             }
@@ -305,7 +317,10 @@ fn obstacle(o: &ObstacleSpec, path: &[Seg]) -> Result<Obstacle, Invalid> {
             finite3(*min, pi(path, &["min"]))?;
             finite3(*max, pi(path, &["max"]))?;
             if (0..3).any(|a| max[a] <= min[a]) {
-                return err(pi(path, &["max"]), format!("must exceed min on every axis ({min:?} → {max:?})"));
+                return err(
+                    pi(path, &["max"]),
+                    format!("must exceed min on every axis ({min:?} → {max:?})"),
+                );
             }
             Obstacle::Box {
                 min: f32x3(*min),
@@ -326,7 +341,10 @@ fn obstacle(o: &ObstacleSpec, path: &[Seg]) -> Result<Obstacle, Invalid> {
 fn resolve_index(i: i64, n: usize, path: Vec<Seg>) -> Result<usize, Invalid> {
     let r = if i < 0 { n as i64 + i } else { i };
     if r < 0 || r >= n as i64 {
-        return err(path, format!("particle index {i} is out of range for a fiber of {n} particles"));
+        return err(
+            path,
+            format!("particle index {i} is out of range for a fiber of {n} particles"),
+        );
     }
     Ok(r as usize)
 }
@@ -340,7 +358,10 @@ fn material(m: &Material, path: &[Seg]) -> Result<f64, Invalid> {
         positive(l, pi(path, &["linear_density"]))?;
     }
     if m.axial_rigidity.is_some() && m.spring_constant.is_some() {
-        return err(pi(path, &["spring_constant"]), "give either `axial_rigidity` or `spring_constant`, not both");
+        return err(
+            pi(path, &["spring_constant"]),
+            "give either `axial_rigidity` or `spring_constant`, not both",
+        );
     }
     if let Some(ea) = m.axial_rigidity {
         non_negative(ea, pi(path, &["axial_rigidity"]))?;
@@ -352,7 +373,8 @@ fn material(m: &Material, path: &[Seg]) -> Result<f64, Invalid> {
     non_negative(m.damping, pi(path, &["damping"]))?;
     non_negative(m.drag, pi(path, &["drag"]))?;
     let area = std::f64::consts::PI * m.radius * m.radius;
-    Ok(m.linear_density.unwrap_or_else(|| m.density.unwrap_or(DEFAULT_FIBER_DENSITY) * area))
+    Ok(m.linear_density
+        .unwrap_or_else(|| m.density.unwrap_or(DEFAULT_FIBER_DENSITY) * area))
 }
 
 /// The core's material for a scene material of mass per length `lin` (kg/m).
@@ -395,7 +417,11 @@ fn core_drive(d: &DriveSpec, x0: [f64; 3], end: f64) -> Drive {
         } => {
             let stop = stop.unwrap_or(end.max(*start));
             let t = stop - start;
-            let x1 = [x0[0] + velocity[0] * t, x0[1] + velocity[1] * t, x0[2] + velocity[2] * t];
+            let x1 = [
+                x0[0] + velocity[0] * t,
+                x0[1] + velocity[1] * t,
+                x0[2] + velocity[2] * t,
+            ];
             Drive::Path {
                 times: vec![*start as f32, stop as f32],
                 points: vec![f32x3(x0), f32x3(x1)],
@@ -432,7 +458,7 @@ fn drive(d: &DriveSpec, n: usize, path: &[Seg]) -> Result<(usize, DriveSpec), In
             finite3(*velocity, pi(path, &["velocity"]))?;
             non_negative(*start, pi(path, &["start"]))?;
             if let Some(s) = stop {
-                if !(*s >= *start) {
+                if s.is_nan() || *s < *start {
                     return err(pi(path, &["stop"]), format!("must be ≥ start = {start} (got {s})"));
                 }
             }
@@ -446,10 +472,17 @@ fn drive(d: &DriveSpec, n: usize, path: &[Seg]) -> Result<(usize, DriveSpec), In
             if times.is_empty() || times.len() != points.len() {
                 return err(
                     pi(path, &["points"]),
-                    format!("needs one point per time ({} times, {} points)", times.len(), points.len()),
+                    format!(
+                        "needs one point per time ({} times, {} points)",
+                        times.len(),
+                        points.len()
+                    ),
                 );
             }
-            if times.windows(2).any(|w| !(w[1] > w[0])) {
+            if times
+                .windows(2)
+                .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+            {
                 return err(pi(path, &["times"]), "must be strictly increasing");
             }
             *particle
@@ -462,7 +495,10 @@ fn drive(d: &DriveSpec, n: usize, path: &[Seg]) -> Result<(usize, DriveSpec), In
 fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3]) -> Result<Vec<FiberInit>, Invalid> {
     let count_ok = |n: i64, key: &str| -> Result<usize, Invalid> {
         if n < 2 {
-            return err(pi(path, &[key]), format!("a fiber needs at least 2 particles (got {n})"));
+            return err(
+                pi(path, &[key]),
+                format!("a fiber needs at least 2 particles (got {n})"),
+            );
         }
         if n > 1_000_000 {
             return err(pi(path, &[key]), format!("too many particles per fiber ({n})"));
@@ -472,7 +508,7 @@ fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3]) -> Result<Vec<Fib
     let unit = |d: [f64; 3], key: &str| -> Result<[f64; 3], Invalid> {
         finite3(d, pi(path, &[key]))?;
         let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        if !(l > 0.0) {
+        if l.is_nan() || l <= 0.0 {
             return err(pi(path, &[key]), "must be a non-zero vector");
         }
         Ok([d[0] / l, d[1] / l, d[2] / l])
@@ -584,7 +620,10 @@ fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3]) -> Result<Vec<Fib
             finite3(*root_min, pi(path, &["root_min"]))?;
             finite3(*root_max, pi(path, &["root_max"]))?;
             if count[0] < 1 || count[1] < 1 || count[0] * count[1] > 1_000_000 {
-                return err(pi(path, &["count"]), format!("needs 1 to 1e6 strands per axis product (got {count:?})"));
+                return err(
+                    pi(path, &["count"]),
+                    format!("needs 1 to 1e6 strands per axis product (got {count:?})"),
+                );
             }
             // The two in-plane axes: the axes other than the direction's dominant one.
             let normal = (0..3)
@@ -593,7 +632,10 @@ fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3]) -> Result<Vec<Fib
             if (root_max[normal] - root_min[normal]).abs() > 1e-12 {
                 return err(
                     pi(path, &["root_max"]),
-                    format!("the root rectangle must be flat along the growth axis {}", ["x", "y", "z"][normal]),
+                    format!(
+                        "the root rectangle must be flat along the growth axis {}",
+                        ["x", "y", "z"][normal]
+                    ),
                 );
             }
             let plane: Vec<usize> = (0..3).filter(|&a| a != normal).collect();
@@ -633,7 +675,11 @@ fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3]) -> Result<Vec<Fib
                 return err(pi(path, &["count"]), format!("must be 1 to 1e6 (got {count})"));
             }
             // Two unit vectors spanning the plane normal to d.
-            let helper = if d[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+            let helper = if d[0].abs() < 0.9 {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
             let e1 = normalize(cross(d, helper));
             let e2 = cross(d, e1);
             let mut rng = SplitMix64(*seed);
@@ -697,7 +743,11 @@ fn fibers_of(spec: &FiberSpec, path: &[Seg], extent: [f64; 3]) -> Result<Vec<Fib
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn normalize(a: [f64; 3]) -> [f64; 3] {
@@ -735,7 +785,10 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
     // Fluid.
     positive(s.fluid.density, p(&["fluid", "density"]))?;
     if !(s.fluid.viscosity >= 0.0 && s.fluid.viscosity.is_finite()) {
-        return err(p(&["fluid", "viscosity"]), format!("must be ≥ 0 (got {})", s.fluid.viscosity));
+        return err(
+            p(&["fluid", "viscosity"]),
+            format!("must be ≥ 0 (got {})", s.fluid.viscosity),
+        );
     }
     finite3(s.fluid.body_acceleration, p(&["fluid", "body_acceleration"]))?;
     let oscillation = match &s.fluid.oscillation {
@@ -751,10 +804,16 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
     let sv = &s.solver;
     positive(sv.tolerance, p(&["solver", "tolerance"]))?;
     if sv.max_iterations < 1 {
-        return err(p(&["solver", "max_iterations"]), format!("must be ≥ 1 (got {})", sv.max_iterations));
+        return err(
+            p(&["solver", "max_iterations"]),
+            format!("must be ≥ 1 (got {})", sv.max_iterations),
+        );
     }
     if !(sv.sor_omega > 0.0 && sv.sor_omega < 2.0) {
-        return err(p(&["solver", "sor_omega"]), format!("must be in (0, 2) (got {})", sv.sor_omega));
+        return err(
+            p(&["solver", "sor_omega"]),
+            format!("must be in (0, 2) (got {})", sv.sor_omega),
+        );
     }
     positive(sv.viscosity_tolerance, p(&["solver", "viscosity_tolerance"]))?;
     if sv.viscosity_max_iterations < 1 {
@@ -776,7 +835,10 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
         return err(p(&["time", "end"]), format!("shorter than one step dt = {}", s.time.dt));
     }
     if total_steps > 100_000_000 {
-        return err(p(&["time", "dt"]), format!("{total_steps} steps to reach time.end is too many"));
+        return err(
+            p(&["time", "dt"]),
+            format!("{total_steps} steps to reach time.end is too many"),
+        );
     }
     let frames = total_steps / steps_per_frame + 1;
 
@@ -831,7 +893,10 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
     finite3(fd.gravity, p(&["fiber_dynamics", "gravity"]))?;
     non_negative(fd.penalty_stiffness, p(&["fiber_dynamics", "penalty_stiffness"]))?;
     if !(1..=10_000).contains(&fd.substeps) {
-        return err(p(&["fiber_dynamics", "substeps"]), format!("must be 1 to 10000 (got {})", fd.substeps));
+        return err(
+            p(&["fiber_dynamics", "substeps"]),
+            format!("must be 1 to 10000 (got {})", fd.substeps),
+        );
     }
     let mut fiber_set = FiberSet::new();
     {
@@ -845,7 +910,9 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
                     .add_fiber(&pts, m)
                     .map_err(|e| Invalid::new(path.clone(), e.to_string()))?;
                 for &q in &fi.pinned {
-                    fiber_set.pin(id, q).map_err(|e| Invalid::new(path.clone(), e.to_string()))?;
+                    fiber_set
+                        .pin(id, q)
+                        .map_err(|e| Invalid::new(path.clone(), e.to_string()))?;
                 }
                 for (q, d) in &fi.drives {
                     fiber_set
@@ -860,21 +927,32 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
     // Tracers.
     if let Some(t) = &s.tracers {
         if !(0..=MAX_TRACERS).contains(&t.count) {
-            return err(p(&["tracers", "count"]), format!("must be 0 to {MAX_TRACERS} (got {})", t.count));
+            return err(
+                p(&["tracers", "count"]),
+                format!("must be 0 to {MAX_TRACERS} (got {})", t.count),
+            );
         }
         match (t.source, t.region_min, t.region_max) {
             (TracerSourceKind::Region, Some(lo), Some(hi)) => {
                 finite3(lo, p(&["tracers", "region_min"]))?;
                 finite3(hi, p(&["tracers", "region_max"]))?;
-                if (0..3).any(|a| !(hi[a] > lo[a])) {
+                if (0..3).any(|a| hi[a].partial_cmp(&lo[a]) != Some(std::cmp::Ordering::Greater)) {
                     return err(p(&["tracers", "region_max"]), "must exceed region_min on every axis");
                 }
             }
             (TracerSourceKind::Region, _, _) => {
-                return err(p(&["tracers", "source"]), "source \"region\" needs `region_min` and `region_max`");
+                return err(
+                    p(&["tracers", "source"]),
+                    "source \"region\" needs `region_min` and `region_max`",
+                );
             }
             (_, None, None) => {}
-            _ => return err(p(&["tracers", "source"]), "`region_min`/`region_max` need source = \"region\""),
+            _ => {
+                return err(
+                    p(&["tracers", "source"]),
+                    "`region_min`/`region_max` need source = \"region\"",
+                )
+            }
         }
     }
 
@@ -902,7 +980,10 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
 
     let flags = CellFlags::from_obstacles(g, &obstacles);
     if flags.fluid_cells() == 0 {
-        return err(p(&["obstacles"]), "the obstacles fill the whole domain: no fluid cell is left");
+        return err(
+            p(&["obstacles"]),
+            "the obstacles fill the whole domain: no fluid cell is left",
+        );
     }
 
     let mut params = SimParams::new(g);

@@ -200,3 +200,85 @@ pub fn schema_json() -> String {
     let schema = schemars::schema_for!(Scene);
     serde_json::to_string_pretty(&schema).expect("schema serializes")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = "[domain]\nsize = [0.1, 0.1, 0.1]\nresolution = [8, 8, 8]\n[time]\ndt = 0.01\nend = 1.0\n";
+
+    #[test]
+    fn every_gallery_scene_parses_and_builds() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        let mut n = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                let text = std::fs::read_to_string(&p).unwrap();
+                let (_, b) = load_toml(&text, &p.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
+                assert!(b.frames >= 2 && b.steps_per_frame >= 1);
+                n += 1;
+            }
+        }
+        assert!(n >= 6, "gallery has {n} scenes");
+    }
+
+    #[test]
+    fn defaults_are_the_documented_ones() {
+        let (s, b) = load_toml(MINIMAL, "m.toml").unwrap();
+        assert_eq!(b.name, "m");
+        assert_eq!(s.fluid.density, 1000.0);
+        assert_eq!(s.fluid.viscosity, 1e-6);
+        assert_eq!(s.solver.tolerance, 1e-5);
+        assert_eq!(s.time.fps, 25.0);
+        assert_eq!(b.steps_per_frame, 4);
+        assert_eq!(b.frames, 26);
+        assert!(s.boundaries.faces().iter().all(|(_, f)| f.is_none()));
+        assert_eq!(b.params.grid.n, [8, 8, 8]);
+        assert!((b.params.grid.dx - 0.0125).abs() < 1e-9);
+    }
+
+    #[test]
+    fn errors_are_one_line_with_line_and_key() {
+        let bad = format!("{MINIMAL}[fluid]\nviscosity = -1.0\n");
+        let e = load_toml(&bad, "s.toml").unwrap_err().to_string();
+        assert_eq!(e, "s.toml:8:1: fluid.viscosity: must be ≥ 0 (got -1)");
+        let syntax = format!("{MINIMAL}[fluid\n");
+        let e = load_toml(&syntax, "s.toml").unwrap_err().to_string();
+        assert!(
+            e.starts_with("s.toml:7:") && e.contains("TOML syntax error") && !e.contains('\n'),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn json_and_toml_give_the_same_scene() {
+        let (a, _) = load_toml(MINIMAL, "m.toml").unwrap();
+        let json = serde_json::to_string(&a).unwrap();
+        let (b, _) = load_json(&json, "<dict>").unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn schema_describes_every_top_level_table() {
+        let v: serde_json::Value = serde_json::from_str(&schema_json()).unwrap();
+        let props = v["properties"].as_object().unwrap();
+        for k in [
+            "scene",
+            "domain",
+            "fluid",
+            "boundaries",
+            "obstacles",
+            "solver",
+            "coupling",
+            "fiber_dynamics",
+            "fibers",
+            "tracers",
+            "time",
+            "output",
+        ] {
+            assert!(props.contains_key(k), "schema lacks {k}");
+        }
+        assert_eq!(v["additionalProperties"], serde_json::Value::Bool(false));
+    }
+}
