@@ -11,6 +11,9 @@ VENV ?= .venv
 VPY := $(VENV)/bin/python
 VENV_ABS := $(abspath $(VENV))
 REQS := python/requirements-dev.txt
+# The viewer's own lists, picked up when present (python/fiberflow/viewer/ is the viewer's).
+VIEWER_REQS := $(wildcard python/fiberflow/viewer/requirements.txt)
+VIEWER_SETUP := $(wildcard python/fiberflow/viewer/setup_browser.sh)
 STAMP := $(VENV)/.fiberflow-requirements.stamp
 DEMO_SCENE ?= hair-in-current
 
@@ -31,18 +34,22 @@ test-py: build-py lint-py-crate
 lint-py-crate: setup-py
 	PYO3_PYTHON=$(VENV_ABS)/bin/python cargo clippy --release -p fiberflow-py --no-deps -- -D warnings
 
-# Hook for system packages the tests need (e.g. the viewer's apt chromium): extend this target.
+# Hook for system packages the tests need (the viewer's apt chromium): extend this target.
 setup-system:
+ifneq ($(VIEWER_SETUP),)
+	bash $(VIEWER_SETUP)
+else
 	@true
+endif
 
-# The virtual environment with every Python package of $(REQS) (one list for the whole project:
-# the viewer appends its packages there). Re-installed when that file changes.
+# The virtual environment with every Python package of $(REQS) and the viewer's list.
+# Re-installed when either file changes.
 setup-py: setup-system $(STAMP)
 
-$(STAMP): $(REQS)
+$(STAMP): $(REQS) $(VIEWER_REQS)
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install -q --upgrade pip
-	$(VPY) -m pip install -q -r $(REQS)
+	$(VPY) -m pip install -q -r $(REQS) $(foreach r,$(VIEWER_REQS),-r $(r))
 	touch $@
 
 # Build the Rust extension (release) and install the package into the venv in editable mode.

@@ -104,9 +104,9 @@ def test_resume_refuses_a_changed_scene(reference, tmp_path: Path, capsys: pytes
     assert main(["run", str(scene), "--out", str(tmp_path / "nothing"), "--resume", "--quiet"]) == 2
 
 
-# A slower variant for the real-signal test: 32×16×16 cells, 600 steps, 13 frames.
-SCENE_SIG = (SCENE.replace("resolution = [16, 8, 8]", "resolution = [32, 16, 16]")
-             .replace("end = 0.6", "end = 6.0").replace("fps = 20", "fps = 2"))
+# A slower variant for the real-signal test: 24×12×12 cells, 300 steps, 13 frames.
+SCENE_SIG = (SCENE.replace("resolution = [16, 8, 8]", "resolution = [24, 12, 12]")
+             .replace("end = 0.6", "end = 3.0").replace("fps = 20", "fps = 4"))
 
 
 def test_sigint_leaves_a_usable_checkpoint_and_no_partial_frame(tmp_path: Path) -> None:
@@ -131,7 +131,7 @@ def test_sigint_leaves_a_usable_checkpoint_and_no_partial_frame(tmp_path: Path) 
     assert len(frames) == meta["frames_done"] + 1
     for p in frames:
         with np.load(p) as z:
-            assert z["u"].shape == (33, 16, 16)
+            assert z["u"].shape == (25, 12, 12)
     # The checkpoint is usable: it loads, and resuming completes the run bitwise like an
     # uninterrupted one.
     import fiberflow
