@@ -53,6 +53,9 @@ class Fibers:
     def count(self) -> int:
         """Number of fibers."""
     @property
+    def particle_count(self) -> int:
+        """Number of particles over all fibers."""
+    @property
     def positions(self) -> _F32:
         """Particle positions (m), (n, 3)."""
     @property
@@ -67,6 +70,9 @@ class Fibers:
     @property
     def radii(self) -> _F32:
         """Radius (m) per fiber, (count,)."""
+    @property
+    def constrained(self) -> npt.NDArray[np.int64]:
+        """Global indices of pinned or driven particles."""
 
 class Tracers:
     """Massless markers."""
@@ -161,11 +167,22 @@ class Simulation:
     """Relative residual of the pressure solve, in (0, 1)."""
     pressure_solver: str
     """"mgpcg" | "pcg" | "relaxation"."""
-    inflow_speed: float | None
-    """Largest inflow speed (m/s); setting it scales all inflow faces. None without inflow."""
-    coupling_coefficient: float
-    """Drag coefficient c (kg/s per particle), ≥ 0."""
-    fiber_stiffness: float
-    """Stretch stiffness (N/m), ≥ 0."""
+    @property
+    def inflow_speed(self) -> float | None:
+        """Largest inflow speed (m/s); None without an inflow face."""
+    @inflow_speed.setter
+    def inflow_speed(self, speed: float) -> None:
+        """Scale every inflow face so the largest speed becomes ``speed`` (signs kept)."""
+    @property
+    def coupling_coefficient(self) -> float | None:
+        """Drag coefficient c (kg/s per particle) of the first fiber (slender-body fibers: the
+        equivalent normal drag per particle); setting it puts every fiber on the constant law."""
+    @coupling_coefficient.setter
+    def coupling_coefficient(self, c: float) -> None: ...
+    @property
+    def fiber_stiffness(self) -> float | None:
+        """Bending stiffness EI (N·m²) of the fibers; setting it sets every fiber's."""
+    @fiber_stiffness.setter
+    def fiber_stiffness(self, ei: float) -> None: ...
     tracer_count: int
-    """Number of tracers, 0 to 10 000 000."""
+    """Number of tracers, 0 to 10 000 000; setting it reseeds them."""

@@ -40,7 +40,7 @@ class Renderer:
 
         fig = self.fig
         fig.clear()
-        ax = fig.add_axes((0.0, 0.0, 0.85, 0.92), projection="3d")
+        ax: Any = fig.add_axes((0.0, 0.0, 0.85, 0.92), projection="3d")
         lx, ly, lz = self.size
         ax.set_xlim(0, lx)
         ax.set_ylim(0, ly)
