@@ -109,7 +109,7 @@ class Recorder:
         if "usd" in self.formats:
             from .usd import write_usd
 
-            write_usd(self.out / f"{self.name}.usdc", frames, fps, self.sim.obstacles, speed_max)
+            write_usd(self.out / f"{self.name}.usdc", frames, fps, self.sim.obstacles)
         if "mp4" in self.formats:
             from .video import Renderer, write_video
 

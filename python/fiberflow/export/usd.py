@@ -6,8 +6,8 @@ One stage ``<name>.usdc``, z up, metres (``metersPerUnit = 1``), time codes = fr
 - ``/World/Obstacles/Obstacle_k``: boxes and spheres as meshes;
 - ``/World/Fibers``: BasisCurves (linear), one curve per fiber, with time-sampled ``points``,
   ``velocities``, ``extent`` and ``primvars:tension``; ``widths`` = fiber diameters;
-- ``/World/Tracers``: Points with time-sampled ``points``, ``extent``, ``primvars:speed`` and a
-  ``primvars:displayColor`` coloured by speed (viridis).
+- ``/World/Tracers``: Points with time-sampled ``points``, ``extent`` and ``primvars:speed``
+  (m/s; map it to colour in the DCC); a constant light-blue ``displayColor``.
 """
 
 from __future__ import annotations
@@ -58,14 +58,7 @@ def _sphere_mesh(c: Sequence[float], r: float, nu: int = 24, nv: int = 12) -> tu
     return pts, counts, idx
 
 
-def viridis(x: np.ndarray) -> np.ndarray:
-    """Map values in [0, 1] to RGB (float32, (n, 3)) with matplotlib's viridis."""
-    from matplotlib import colormaps
-
-    return np.asarray(colormaps["viridis"](np.clip(x, 0.0, 1.0))[:, :3], dtype=np.float32)
-
-
-def write_usd(path: Path, frames: Sequence[Frame], fps: float, obstacles: Sequence[dict[str, Any]], speed_max: float) -> Path:
+def write_usd(path: Path, frames: Sequence[Frame], fps: float, obstacles: Sequence[dict[str, Any]]) -> Path:
     """Write the whole run as one time-sampled stage (atomically)."""
     from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
@@ -129,8 +122,7 @@ def write_usd(path: Path, frames: Sequence[Frame], fps: float, obstacles: Sequen
             points.SetWidthsInterpolation(UsdGeom.Tokens.constant)
             pv = UsdGeom.PrimvarsAPI(points.GetPrim())
             speed = pv.CreatePrimvar("speed", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex)
-            color = points.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex)
-            scale = speed_max if speed_max > 0 else 1.0
+            points.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(0.55, 0.75, 0.95)]))
             for f in frames:
                 t = Usd.TimeCode(float(f.index))
                 p = np.asarray(f.tracer_positions, dtype=np.float32).reshape(-1, 3)
@@ -139,7 +131,6 @@ def write_usd(path: Path, frames: Sequence[Frame], fps: float, obstacles: Sequen
                 lo, hi = p.min(0) - width / 2, p.max(0) + width / 2
                 points.GetExtentAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]), t)
                 speed.Set(Vt.FloatArray.FromNumpy(s), t)
-                color.Set(Vt.Vec3fArray.FromNumpy(viridis(s / scale)), t)
         stage.GetRootLayer().Save()
         del stage
     return path
