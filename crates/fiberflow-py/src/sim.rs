@@ -778,6 +778,7 @@ fn set_face_array(s: &mut Simulation, axis: usize, arr: PyArrayLike3<'_, f32, Al
     }
     let c: Vec<f32> = v.iter().copied().collect(); // logical C order
     layout::from_c_order(&c, shape, &mut s.core.state.fluid.vel.c[axis]);
+    s.core.state.fluid.velocity_changed();
     Ok(())
 }
 

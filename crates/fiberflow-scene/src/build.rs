@@ -8,7 +8,7 @@ use crate::format::*;
 use crate::{Invalid, Seg};
 use fiberflow_core::coupling::{CouplingMode, CouplingParams, DragIntegration, DragLaw as CoreDragLaw, Kernel};
 use fiberflow_core::fibers::{Drive, FiberIntegrator, FiberMaterial, FiberParams, FiberSet, StretchStiffness};
-use fiberflow_core::fluid::{AdvectionScheme, PressureSolver};
+use fiberflow_core::fluid::{AdvectionScheme, PressureSolver, Splitting};
 use fiberflow_core::grid::{Boundary, CellFlags, DomainBoundaries, GridDims, InflowProfile, Obstacle};
 use fiberflow_core::tracers::{TracerIntegrator as CoreTracerIntegrator, TracerParams, TracerSource};
 use fiberflow_core::SimParams;
@@ -1000,6 +1000,10 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
         Advection::None => AdvectionScheme::None,
     };
     params.fluid.pressure.solver = pressure_solver(sv.pressure);
+    params.fluid.splitting = match sv.splitting {
+        SplittingKind::HalfPressure => Splitting::HalfPressure,
+        SplittingKind::Chorin => Splitting::Chorin,
+    };
     params.fluid.pressure.tolerance = sv.tolerance;
     params.fluid.pressure.max_iterations = sv.max_iterations as usize;
     params.fluid.pressure.sor_omega = sv.sor_omega as f32;

@@ -287,6 +287,17 @@ impl PressureSolverKind {
     }
 }
 
+/// Operator splittings of pressure and advection.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SplittingKind {
+    /// Advect the velocity corrected by half the previous pressure impulse, then project (second order).
+    #[default]
+    HalfPressure,
+    /// Chorin's projection: advect, then project (first order; the original system's).
+    Chorin,
+}
+
 /// Numerical methods.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -297,6 +308,10 @@ pub struct Solver {
     /// Pressure solver. Default "mgpcg".
     #[serde(default)]
     pub pressure: PressureSolverKind,
+    /// Splitting of pressure and advection: "half_pressure" (second order in time, default) or
+    /// "chorin" (advect, then project: first order, the original system's).
+    #[serde(default)]
+    pub splitting: SplittingKind,
     /// Relative residual at which the pressure solve stops. Default 1e-5.
     #[serde(default = "d_tol")]
     pub tolerance: f64,
@@ -344,6 +359,7 @@ impl Default for Solver {
         Self {
             advection: Advection::default(),
             pressure: PressureSolverKind::default(),
+            splitting: SplittingKind::default(),
             tolerance: d_tol(),
             max_iterations: d_iters(),
             sor_omega: d_omega(),

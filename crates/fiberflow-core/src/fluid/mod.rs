@@ -106,7 +106,11 @@ impl FluidState {
     /// Record a completed projection at time step `dt`.
     pub fn record_projection(&mut self, dt: f32) {
         let similar = self.pressure_dt > 0.0 && (dt / self.pressure_dt - 1.0).abs() < 0.5;
-        self.pressure_steps = if similar { self.pressure_steps.saturating_add(1) } else { 1 };
+        self.pressure_steps = if similar {
+            self.pressure_steps.saturating_add(1)
+        } else {
+            1
+        };
         self.pressure_dt = dt;
     }
     pub fn bytes(&self) -> usize {

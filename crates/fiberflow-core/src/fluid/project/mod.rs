@@ -219,7 +219,11 @@ pub fn project(
     const FLOOR: f64 = 1e-6;
     let floor = FLOOR * scale as f64 * vel.max_abs() as f64 * (fine.cells() as f64).sqrt();
     if bnorm <= floor {
-        return Ok(SolveStats { iterations: 0, residual: bnorm / floor * FLOOR, converged: true });
+        return Ok(SolveStats {
+            iterations: 0,
+            residual: bnorm / floor * FLOOR,
+            converged: true,
+        });
     }
     let tol = params.tolerance.max(floor / bnorm);
     let cap = params.max_iterations.max(1);
