@@ -1047,6 +1047,7 @@ pub fn build(s: &Scene, default_name: &str) -> Result<Built, Invalid> {
                     max: f32x3(t.region_max.unwrap_or(extent)),
                 },
             },
+            ..TracerParams::default()
         };
     }
     params.max_cfl = sv.max_cfl as f32;

@@ -235,6 +235,9 @@ mod tests {
         assert_eq!(b.frames, 26);
         assert!(s.boundaries.faces().iter().all(|(_, f)| f.is_none()));
         assert_eq!(b.params.grid.n, [8, 8, 8]);
+        assert_eq!(b.params.fluid.splitting, fiberflow_core::fluid::Splitting::HalfPressure);
+        assert_eq!(b.params.fibers.penalty_stiffness, 1e4);
+        assert_eq!(b.params.tracers.count, 0);
         assert!((b.params.grid.dx - 0.0125).abs() < 1e-9);
     }
 
