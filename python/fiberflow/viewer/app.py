@@ -1,0 +1,528 @@
+"""The live viewer: a viser server, its control panel, and the loop that redraws the scene.
+
+Three kinds of threads cooperate:
+- the simulation worker (`worker.SimWorker`) owns the simulation and steps it as fast as it can;
+- viser's own threads run the GUI and click callbacks, which only *enqueue* commands to the worker
+  (so a slow action never blocks the page and never races a step);
+- the render thread (`Viewer._render_loop`) draws the worker's latest snapshot at `render_hz`, and
+  refreshes the stats a few times a second.
+All browser tabs share one scene and one panel (viser broadcasts), so several tabs watch the same
+run; messages about a failed action go to every tab's message box and to the acting tab as a
+notification.
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+import os
+import socket
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from . import scene as scene_mod
+from .worker import PARAMETERS, SimWorker, Snapshot
+
+HELP = """\
+**fiberflow live viewer**
+
+- **Play / Pause / Step / Reset** drive the simulation; *Step* pauses and advances exactly one time step.
+- **Poke the water:** *click* anywhere on the domain to push the fluid along your line of sight at
+  the middle of the domain under the cursor. To **stir**, drag the blue ball's arrows or planes
+  (the *stirrer*): the fluid is pushed at the ball along its motion, as fast as you move it.
+  Fibers answer a moment later.
+  *Poke speed* sets how hard (the velocity kick given to a ball of fluid 2 cells wide).
+- Drag elsewhere with the left mouse button to orbit the camera, right button to pan, wheel to zoom.
+- Sliders change the running simulation between two steps; an invalid value is refused with a
+  message below and the run continues with the old value.
+- *Velocity slice* draws the fluid velocity as arrows on a plane you move with its slider.
+- *Record* writes the next N frames to the output formats (VTK, USD, NPZ, MP4).
+"""
+
+
+LOG_SLIDERS = ("viscosity", "pressure_tolerance")  # sliders that show log10 of the parameter
+
+
+class PortInUseError(OSError):
+    """The requested port is taken; the message says which and what to do."""
+
+
+def check_port_free(host: str, port: int) -> None:
+    """Raise PortInUseError when `host:port` cannot be bound (viser would silently move to the next)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server will (TIME_WAIT is fine)
+        try:
+            sock.bind((host, port))
+        except OSError as exc:
+            raise PortInUseError(
+                f"port {port} on {host} is already in use ({exc.strerror}); "
+                f"stop the other server or pick another port with --port"
+            ) from None
+
+
+def is_loopback(host: str) -> bool:
+    if host in ("localhost", "::1") or host.startswith("127."):
+        return True
+    return False
+
+
+class Viewer:
+    """A running viewer for one simulation (replaceable from the gallery picker).
+
+    `loader(name)` returns a new `fiberflow.Simulation` for a gallery name or path (default:
+    `fiberflow.load`). `out_dir` is where the Record button writes.
+    """
+
+    def __init__(
+        self,
+        sim: Any,
+        *,
+        scene_name: str,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        playing: bool = True,
+        render_hz: float = 20.0,
+        out_dir: str | os.PathLike[str] = "runs",
+        loader: Optional[Callable[[str], Any]] = None,
+        gallery: Optional[list[str]] = None,
+        verbose: bool = False,
+    ) -> None:
+        import viser
+
+        check_port_free(host, port)
+        self.host = host
+        self.render_hz = render_hz
+        self.out_dir = Path(out_dir)
+        self._loader = loader or _default_loader
+        self._gallery = list(gallery) if gallery is not None else _default_gallery()
+        self._messages: list[str] = []
+        self._messages_lock = threading.Lock()
+        self._syncing = False  # set while the panel is updated from the simulation (not the user)
+        self._stop = threading.Event()
+
+        self.server = viser.ViserServer(host=host, port=port, label="fiberflow", verbose=verbose)
+        if self.server.get_port() != port:  # viser moves to the next free port; we refuse instead
+            self.server.stop()
+            raise PortInUseError(f"port {port} on {host} is already in use; pick another port with --port")
+        self.port = port
+        self.server.scene.set_up_direction("+z")
+        self.drawer = scene_mod.SceneDrawer(self.server)
+        self.worker = SimWorker(sim, scene_name=scene_name, playing=playing, snapshot_hz=render_hz,
+                                on_message=self._message)  # fmt: skip
+        self._info: dict[str, Any] = {}
+        self._build_gui(scene_name)
+        self._bind_scene_events()
+        self._render_thread = threading.Thread(target=self._render_loop, name="fiberflow-viewer-render", daemon=True)
+
+    # ----------------------------------------------------------------------------------------------
+    @property
+    def url(self) -> str:
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "") else ("[::1]" if self.host == "::" else self.host)
+        if ":" in host and not host.startswith("["):
+            host = f"[{host}]"
+        return f"http://{host}:{self.port}/"
+
+    def start(self) -> "Viewer":
+        self.worker.start()
+        self._render_thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.worker.stop()
+        self._render_thread.join(5.0)
+        self.server.stop()
+
+    def wait(self) -> None:
+        """Block until Ctrl-C (or `stop()` from another thread)."""
+        try:
+            while not self._stop.wait(0.5):
+                if not self.worker.alive:
+                    break
+        except KeyboardInterrupt:
+            pass
+
+    # ----------------------------------------------------------------------------------------------
+    # messages shown in the page
+    def _message(self, level: str, text: str, client: Any = None) -> None:
+        stamp = datetime.datetime.now().strftime("%H:%M:%S")
+        line = f"{stamp} {'**error**' if level == 'error' else 'info'}: {text}"
+        with self._messages_lock:
+            self._messages = (self._messages + [line])[-6:]
+            content = "\n\n".join(self._messages)
+        try:
+            self.gui_messages.content = content
+            targets = [client] if client is not None else list(self.server.get_clients().values())
+            for c in targets:
+                c.add_notification("fiberflow: " + level, text, color="red" if level == "error" else "blue",
+                                   auto_close_seconds=8.0)  # fmt: skip
+        except Exception:  # noqa: BLE001 - a client that just left is not an error
+            pass
+
+    # ----------------------------------------------------------------------------------------------
+    def _build_gui(self, scene_name: str) -> None:
+        gui = self.server.gui
+        gui.configure_theme(control_width="large", dark_mode=False)
+        gui.add_markdown("### fiberflow")
+        self.gui_status = gui.add_markdown("connecting…")
+
+        with gui.add_folder("Run"):
+            self.btn_play = gui.add_button("Play", icon=None, hint="run continuously")
+            self.btn_pause = gui.add_button("Pause")
+            self.btn_step = gui.add_button("Step", hint="pause and advance exactly one time step")
+            self.btn_reset = gui.add_button("Reset", hint="back to the scene's initial state")
+        self.btn_play.on_click(lambda e: self.worker.play())
+        self.btn_pause.on_click(lambda e: self.worker.pause())
+        self.btn_step.on_click(lambda e: self.worker.step_once())
+        self.btn_reset.on_click(lambda e: self.worker.reset())
+
+        with gui.add_folder("Scene"):
+            options = list(self._gallery)
+            if scene_name not in options:
+                options.append(scene_name)
+            self.gui_scene = gui.add_dropdown("Gallery", options, initial_value=scene_name)
+            self.gui_scene_path = gui.add_text("Scene file", "", hint="a path to a .toml scene, then press Load")
+            self.btn_load = gui.add_button("Load")
+        self.gui_scene.on_update(self._on_scene_pick)
+        self.btn_load.on_click(lambda e: self._load(self.gui_scene_path.value.strip(), e.client))
+
+        self.sliders: dict[str, Any] = {}
+        with gui.add_folder("Parameters"):
+            for name, label in (
+                ("coupling_coefficient", "Coupling"),
+                ("inflow_speed", "Inflow speed (m/s)"),
+                ("fiber_stiffness", "Fiber stiffness"),
+            ):
+                self.sliders[name] = gui.add_slider(label, min=0.0, max=1.0, step=0.01, initial_value=0.0)
+            self.sliders["viscosity"] = gui.add_slider(
+                "log10 viscosity (m²/s)", min=-8.0, max=0.0, step=0.05, initial_value=-6.0
+            )
+            self.sliders["pressure_tolerance"] = gui.add_slider(
+                "log10 pressure tol.", min=-10.0, max=-1.0, step=0.5, initial_value=-6.0
+            )
+            self.gui_solver = gui.add_dropdown("Pressure solver", ("mgpcg", "pcg", "relaxation"))
+            self.gui_tracers = gui.add_number("Tracer count", 0, min=0, max=1_000_000, step=1)
+        for name, handle in self.sliders.items():
+            handle.on_update(self._param_callback(name, handle))
+        self.gui_solver.on_update(self._param_callback("pressure_solver", self.gui_solver))
+        self.gui_tracers.on_update(self._param_callback("tracer_count", self.gui_tracers))
+
+        with gui.add_folder("Poke"):
+            self.gui_poke_speed = gui.add_slider("Poke speed (m/s)", min=0.0, max=2.0, step=0.01, initial_value=0.3)
+            self.gui_poke_steps = gui.add_number("Poke steps", 10, min=1, max=1000, step=1,
+                                                 hint="how many time steps one poke keeps pushing")  # fmt: skip
+
+        with gui.add_folder("Velocity slice", expand_by_default=False):
+            self.gui_slice_on = gui.add_checkbox("Show arrows", False)
+            self.gui_slice_axis = gui.add_dropdown("Plane normal", ("x", "y", "z"), initial_value="y")
+            self.gui_slice_pos = gui.add_slider("Plane position", min=0.0, max=1.0, step=0.01, initial_value=0.5)
+        for h in (self.gui_slice_on, self.gui_slice_axis, self.gui_slice_pos):
+            h.on_update(lambda e: self._update_slice())
+
+        with gui.add_folder("Record", expand_by_default=False):
+            self.gui_rec_frames = gui.add_number("Frames", 24, min=1, max=100000, step=1)
+            self.gui_rec_formats = gui.add_text("Formats", "vtk,npz", hint="comma-separated: vtk, usd, npz, mp4")
+            self.btn_record = gui.add_button("Record next N frames")
+        self.btn_record.on_click(self._on_record)
+
+        with gui.add_folder("Stats"):
+            self.gui_stats = gui.add_markdown("")
+        self.gui_legend = gui.add_html(scene_mod.legend_html(0.0, 1.0))
+        with gui.add_folder("Messages"):
+            self.gui_messages = gui.add_markdown("(none)")
+        with gui.add_folder("Help", expand_by_default=False):
+            gui.add_markdown(HELP)
+
+    def _param_callback(self, name: str, handle: Any) -> Callable[[Any], None]:
+        def cb(event: Any) -> None:
+            if self._syncing:
+                return
+            value = handle.value
+            if name in LOG_SLIDERS:
+                value = 10.0 ** float(value)
+            elif name == "tracer_count":
+                value = int(value)
+            fut = self.worker.set_param(name, value)
+            client = event.client
+
+            def done(f: Any) -> None:
+                if f.exception() is not None:  # refused: show the value the simulation kept
+                    snap_params = self._current_params()
+                    if snap_params is not None:
+                        self._sync_params(snap_params)
+                    if client is not None:
+                        try:
+                            client.add_notification("fiberflow: refused", str(f.exception()).splitlines()[0],
+                                                    color="red", auto_close_seconds=8.0)  # fmt: skip
+                        except Exception:  # noqa: BLE001
+                            pass
+
+            fut.add_done_callback(done)
+
+        return cb
+
+    def _current_params(self) -> Optional[dict[str, Any]]:
+        try:
+            return self.worker.call(lambda sim: {n: getattr(sim, n) for n in PARAMETERS}).result(10.0)
+        except Exception:  # noqa: BLE001
+            return None
+
+    def _on_scene_pick(self, event: Any) -> None:
+        if self._syncing:
+            return
+        self._load(str(self.gui_scene.value), event.client)
+
+    def _load(self, name: str, client: Any) -> None:
+        if not name:
+            self._message("error", "no scene given: type a path to a .toml file, or pick one from the gallery", client)
+            return
+        old = self.worker.scene_name
+        fut = self.worker.load(lambda: self._loader(name), name)
+
+        def done(f: Any) -> None:
+            if f.exception() is not None:
+                self._set_quietly(self.gui_scene, old)
+            else:
+                self._message("info", f"loaded scene '{name}'")
+
+        fut.add_done_callback(done)
+
+    def _on_record(self, event: Any) -> None:
+        formats = [f.strip().lower() for f in self.gui_rec_formats.value.split(",") if f.strip()]
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        out = self.out_dir / f"view-{_slug(self.worker.scene_name)}-{stamp}"
+        fut = self.worker.record(int(self.gui_rec_frames.value), str(out), formats)
+        fut.add_done_callback(
+            lambda f: None if f.exception() else self._message("info", f"recording {int(self.gui_rec_frames.value)} "
+                                                                        f"frames ({', '.join(formats)}) into {out}")
+        )  # fmt: skip
+
+    def _update_slice(self) -> None:
+        if not self.gui_slice_on.value:
+            self.worker.set_slice(None)
+            return
+        axis = "xyz".index(str(self.gui_slice_axis.value))
+        pts = scene_mod.slice_points(self.drawer.lo, self.drawer.hi, axis, float(self.gui_slice_pos.value))
+        self.worker.set_slice(pts)
+
+    def _set_quietly(self, handle: Any, value: Any) -> None:
+        self._syncing = True
+        try:
+            handle.value = value
+        finally:
+            self._syncing = False
+
+    # ----------------------------------------------------------------------------------------------
+    # poke: a click pushes along the line of sight, dragging the stirrer pushes along the drag
+    def _bind_scene_events(self) -> None:
+        @self.server.scene.on_click()
+        def _(event: Any) -> None:
+            self.poke_ray(np.asarray(event.ray_origin, float), np.asarray(event.ray_direction, float), event.client)
+
+        self._last_drag: Optional[tuple[np.ndarray, float]] = None
+
+    def _bind_drag(self) -> None:
+        """Dragging the stirrer pushes the fluid at the stirrer along its motion, at its speed."""
+        stirrer = self.drawer.stirrer
+        if stirrer is None:
+            return
+
+        @stirrer.on_update
+        def _(event: Any) -> None:
+            now = time.perf_counter()
+            here = np.asarray(stirrer.position, float)
+            if event.phase == "start" or self._last_drag is None:
+                self._last_drag = (here, now)
+                return
+            prev, prev_t = self._last_drag
+            self._last_drag = None if event.phase == "end" else (here, now)
+            motion = here - prev
+            dist = float(np.linalg.norm(motion))
+            if dist < 1e-9:
+                return
+            speed = min(dist / max(now - prev_t, 1e-3), 5.0 * self._poke_speed_scale())
+            self.poke_at(here, motion / dist, speed=speed, client=event.client)
+
+    def _poke_speed_scale(self) -> float:
+        return max(float(self.gui_poke_speed.value), 1e-6)
+
+    def poke_ray(self, origin: np.ndarray, direction: np.ndarray, client: Any = None) -> bool:
+        """Push the fluid where a view ray crosses the domain (halfway through), along the ray."""
+        norm = np.linalg.norm(direction)
+        if norm == 0:
+            return False
+        direction = direction / norm
+        hit = scene_mod.ray_box(origin, direction, self.drawer.lo, self.drawer.hi)
+        if hit is None:
+            self._message("info", "click missed the domain: click on the box to poke the water", client)
+            return False
+        t_mid = 0.5 * (hit[0] + hit[1])
+        return self.poke_at(origin + t_mid * direction, direction, speed=self._poke_speed_scale(), client=client)
+
+    def poke_at(self, center: np.ndarray, direction: np.ndarray, *, speed: float, client: Any = None) -> bool:
+        """Give a ball of fluid (radius 2 dx) around `center` a velocity kick of `speed` along `direction`
+        spread over `Poke steps` steps: force = mass x speed / (steps x dt) on the ball's cells."""
+        dx = self.drawer.dx
+        lo, hi = self.drawer.lo + 0.5 * dx, self.drawer.hi - 0.5 * dx
+        center = np.clip(center, lo, hi)
+        offs = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)], float) * dx
+        points = np.clip(center + offs, lo, hi)
+        steps = int(self.gui_poke_steps.value)
+        dt = self._dt()
+        density = self._info.get("density", 1000.0)
+        mass = density * (4.0 / 3.0) * math.pi * (2.0 * dx) ** 3
+        total = mass * speed / (steps * dt)
+        forces = np.tile(direction * (total / len(points)), (len(points), 1))
+        self.worker.poke(points, forces, steps)
+        return True
+
+    def _dt(self) -> float:
+        snap = self.worker.latest()
+        return snap.dt if snap is not None and snap.dt > 0 else 1e-3
+
+    # ----------------------------------------------------------------------------------------------
+    # drawing
+    def _read_static(self) -> dict[str, Any]:
+        def read(sim: Any) -> dict[str, Any]:
+            info: dict[str, Any] = {
+                "domain": dict(sim.domain),
+                "boundaries": dict(getattr(sim, "boundaries", {}) or {}),
+                "obstacles": list(getattr(sim, "obstacles", []) or []),
+                "sources": list(getattr(sim, "sources", []) or []),
+                "params": {n: getattr(sim, n) for n in PARAMETERS},
+            }
+            origin = info["domain"].get("origin")
+            if origin is not None:
+                info["origin"] = origin
+            for attr in ("density", "rho"):
+                v = getattr(sim, attr, None) or getattr(getattr(sim, "fluid", None), attr, None)
+                if isinstance(v, (int, float)) and v > 0:
+                    info["density"] = float(v)
+                    break
+            return info
+
+        return self.worker.call(read).result(30.0)
+
+    def _sync_params(self, params: dict[str, Any], rescale: bool = False) -> None:
+        """Show the simulation's parameter values in the panel (and fit slider ranges on a new scene)."""
+        self._syncing = True
+        try:
+            for name in ("coupling_coefficient", "inflow_speed", "fiber_stiffness"):
+                value = params.get(name)
+                slider = self.sliders[name]
+                if not isinstance(value, (int, float)):
+                    slider.disabled = True
+                    continue
+                slider.disabled = False
+                if rescale or value > slider.max:
+                    top = _nice_ceiling(4.0 * abs(value)) if value else 1.0
+                    slider.min, slider.max = 0.0, top
+                    slider.step = top / 200.0
+                slider.value = float(value)
+            for name in LOG_SLIDERS:
+                value = params.get(name)
+                slider = self.sliders[name]
+                if isinstance(value, (int, float)) and value > 0:
+                    slider.disabled = False
+                    exponent = round(math.log10(value) / slider.step) * slider.step
+                    slider.value = float(np.clip(exponent, slider.min, slider.max))
+                else:
+                    slider.disabled = not isinstance(value, (int, float))
+            solver = params.get("pressure_solver")
+            if isinstance(solver, str) and solver in self.gui_solver.options:
+                self.gui_solver.value = solver
+            count = params.get("tracer_count")
+            if isinstance(count, int):
+                self.gui_tracers.value = count
+        finally:
+            self._syncing = False
+
+    def _render_loop(self) -> None:
+        last: Optional[Snapshot] = None
+        last_stats = 0.0
+        period = 1.0 / max(self.render_hz, 0.1)
+        while not self._stop.is_set():
+            snap = self.worker.wait_snapshot(last, timeout=0.5)
+            if snap is None or snap is last:
+                continue
+            t0 = time.perf_counter()
+            try:
+                if snap.generation != self.drawer.generation:
+                    self._info = self._read_static()
+                    self.drawer.build_static(self._info)
+                    self._bind_drag()
+                    self.drawer.generation = snap.generation
+                    self._sync_params(self._info["params"], rescale=True)
+                    self._set_quietly(self.gui_scene, self.worker.scene_name)
+                    self._update_slice()
+                with self.server.atomic():
+                    self.drawer.update(snap)
+                if t0 - last_stats > 0.25 or not snap.playing:
+                    self._update_stats(snap)
+                    last_stats = t0
+            except Exception as exc:  # noqa: BLE001 - drawing trouble is shown, the run goes on
+                self._message("error", f"drawing failed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}")
+                time.sleep(1.0)
+            last = snap
+            spent = time.perf_counter() - t0
+            if spent < period:
+                self._stop.wait(period - spent)
+
+    def _update_stats(self, snap: Snapshot) -> None:
+        d = snap.diagnostics
+        stage = d.get("stage_ms") or {}
+        stage_txt = ", ".join(f"{k} {v:.2f}" for k, v in stage.items()) if isinstance(stage, dict) else ""
+        state = "recording → " + snap.recording if snap.recording else ("playing" if snap.playing else "paused")
+        lines = [
+            f"**{self.worker.scene_name}** — {state}",
+            f"- simulated time: `{snap.time:.6g} s` (step {snap.step_count}, dt {snap.dt:.3g} s)",
+            f"- steps/s: `{snap.steps_per_second:.1f}`",
+            f"- ms per stage: {stage_txt or 'n/a'}",
+            f"- pressure iterations: `{d.get('pressure_iterations', 'n/a')}`",
+            f"- max divergence: `{_fmt(d.get('max_divergence'))}` 1/s",
+            f"- kinetic energy: `{_fmt(d.get('kinetic_energy'))}` J, CFL `{_fmt(d.get('cfl'))}`",
+        ]
+        self.gui_stats.content = "\n".join(lines)
+        self.gui_status.content = (f"{'▶' if snap.playing else '⏸'} t = {snap.time:.4f} s · step {snap.step_count} · "
+                                   f"{snap.steps_per_second:.0f} steps/s")  # fmt: skip
+        lo, hi = self.drawer.speed_range
+        self.gui_legend.content = scene_mod.legend_html(lo, hi)
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.3g}" if isinstance(v, (int, float)) else "n/a"
+
+
+def _nice_ceiling(x: float) -> float:
+    if x <= 0:
+        return 1.0
+    p = 10.0 ** math.floor(math.log10(x))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if m * p >= x:
+            return m * p
+    return 10.0 * p
+
+
+def _slug(name: str) -> str:
+    base = Path(name).stem if name.endswith(".toml") else name
+    return "".join(c if c.isalnum() or c in "-_" else "-" for c in base) or "scene"
+
+
+def _default_loader(name: str) -> Any:
+    import fiberflow
+
+    return fiberflow.load(name)
+
+
+def _default_gallery() -> list[str]:
+    try:
+        import fiberflow
+
+        return list(fiberflow.gallery())
+    except Exception:  # noqa: BLE001
+        return []

@@ -1,0 +1,338 @@
+"""Drawing the simulation into a viser scene: domain box, boundary faces (sources and sinks),
+obstacles, fibers (polylines with their particles as small spheres), tracers coloured by speed,
+and an optional velocity slice drawn as arrows on a plane the user moves.
+
+Static geometry (domain, faces, obstacles) is rebuilt whenever the worker loads another scene;
+dynamic geometry is updated in place from each `Snapshot`. All sizes are in metres (SI, as the
+simulation), so the scene's world units are metres.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import numpy as np
+
+from .worker import Snapshot
+
+# Viridis, sampled at 9 points (matplotlib's table); interpolated linearly in between.
+_VIRIDIS = np.array(
+    [
+        [68, 1, 84],
+        [71, 44, 122],
+        [59, 81, 139],
+        [44, 113, 142],
+        [33, 144, 141],
+        [39, 173, 129],
+        [92, 200, 99],
+        [170, 220, 50],
+        [253, 231, 37],
+    ],
+    dtype=np.float64,
+)
+
+FIBER_COLOR = (235, 90, 20)
+PARTICLE_COLOR = (255, 150, 40)
+DOMAIN_COLOR = (110, 120, 140)
+OBSTACLE_COLOR = (150, 150, 160)
+FACE_COLORS = {
+    "inflow": (60, 140, 255),  # a source of fluid
+    "outflow": (255, 110, 60),  # a sink
+    "moving_wall": (80, 200, 120),
+}
+FACES = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
+
+
+def colormap(values: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
+    """Viridis colours (uint8, (n, 3)) for `values` scaled to [vmin, vmax]."""
+    span = vmax - vmin if vmax > vmin else 1.0
+    t = np.clip((np.asarray(values, dtype=np.float64) - vmin) / span, 0.0, 1.0) * (len(_VIRIDIS) - 1)
+    lo = np.floor(t).astype(np.int64)
+    hi = np.minimum(lo + 1, len(_VIRIDIS) - 1)
+    frac = (t - lo)[:, None]
+    return (_VIRIDIS[lo] * (1.0 - frac) + _VIRIDIS[hi] * frac).round().astype(np.uint8)
+
+
+def legend_html(vmin: float, vmax: float) -> str:
+    """A horizontal colour bar for the tracer speeds, as HTML for a GUI panel."""
+    stops = ", ".join(f"rgb({r},{g},{b})" for r, g, b in _VIRIDIS.astype(int))
+    return (
+        '<div style="font-size:0.8em;padding:0 0.5em" id="fiberflow-legend">'
+        "tracer speed (m/s)"
+        f'<div style="height:12px;border-radius:3px;background:linear-gradient(to right, {stops})"></div>'
+        f'<div style="display:flex;justify-content:space-between"><span>{vmin:.3g}</span>'
+        f"<span>{0.5 * (vmin + vmax):.3g}</span><span>{vmax:.3g}</span></div></div>"
+    )
+
+
+def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The 12 edges of an axis-aligned box as (12, 2, 3) segments."""
+    corners = np.array([[hi[0] if i & 1 else lo[0], hi[1] if i & 2 else lo[1], hi[2] if i & 4 else lo[2]] for i in range(8)])
+    pairs = [(a, a | bit) for a in range(8) for bit in (1, 2, 4) if not a & bit]
+    return np.array([[corners[a], corners[b]] for a, b in pairs], dtype=np.float32)
+
+
+def fiber_segments(positions: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Consecutive particles of each fiber joined: (s, 2, 3) segments, none across two fibers."""
+    n = len(positions)
+    if n < 2:
+        return np.zeros((0, 2, 3), dtype=np.float32)
+    starts = np.arange(n - 1)
+    keep = np.ones(n - 1, dtype=bool)
+    ends = np.asarray(offsets[1:-1], dtype=np.int64) - 1  # last particle of every fiber but the last
+    keep[ends[(ends >= 0) & (ends < n - 1)]] = False
+    starts = starts[keep]
+    return np.stack([positions[starts], positions[starts + 1]], axis=1).astype(np.float32)
+
+
+def _icosphere(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """A unit icosphere (vertices (v, 3) float32, faces (f, 3) uint32)."""
+    t = (1.0 + 5**0.5) / 2.0
+    v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
+         [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]  # fmt: skip
+    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+         [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11],
+         [6, 2, 10], [8, 6, 7], [9, 8, 1]]  # fmt: skip
+    verts = [np.array(p, dtype=np.float64) / np.linalg.norm(p) for p in v]
+    faces = f
+    for _ in range(subdivisions):
+        cache: dict[tuple[int, int], int] = {}
+
+        def mid(a: int, b: int) -> int:
+            key = (min(a, b), max(a, b))
+            if key not in cache:
+                m = verts[a] + verts[b]
+                verts.append(m / np.linalg.norm(m))
+                cache[key] = len(verts) - 1
+            return cache[key]
+
+        new = []
+        for a, b, c in faces:
+            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            new += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+        faces = new
+    return np.array(verts, dtype=np.float32), np.array(faces, dtype=np.uint32)
+
+
+class SceneDrawer:
+    """Owns the viser scene nodes that show one simulation."""
+
+    def __init__(self, server: Any) -> None:
+        self.server = server
+        self.lo = np.zeros(3)
+        self.hi = np.ones(3)
+        self.dx = 1.0 / 32.0
+        self.generation = -1
+        self.speed_range = (0.0, 1.0)
+        self._static: list[Any] = []
+        self._fibers: Any = None
+        self._particles: Any = None
+        self._particle_count = -1
+        self._tracers: Any = None
+        self._arrows: Any = None
+        self._sphere = _icosphere(1)
+        self.show_particles = True
+        self.show_tracers = True
+        self.fixed_speed_max: Optional[float] = None
+        self.stirrer: Any = None  # transform controls the user drags to stir the fluid
+
+    # ----------------------------------------------------------------------------------------------
+    def build_static(self, info: dict[str, Any]) -> None:
+        """(Re)draw the parts that do not move: domain box, boundary faces, obstacles."""
+        scene = self.server.scene
+        for handle in self._static:
+            handle.remove()
+        self._static = []
+        size = np.asarray(info["domain"]["size"], dtype=np.float64)
+        self.lo = np.asarray(info.get("origin", (0.0, 0.0, 0.0)), dtype=np.float64)
+        self.hi = self.lo + size
+        self.dx = float(info["domain"].get("dx") or size.min() / 32.0)
+        center = 0.5 * (self.lo + self.hi)
+        extent = float(size.max())
+
+        self._static.append(
+            scene.add_line_segments(
+                "/domain/edges", box_edges(self.lo, self.hi), DOMAIN_COLOR, thickness=2.0, thickness_units="screen"
+            )
+        )
+        # the stirrer: a gizmo the user drags through the water; moving it pushes the fluid along
+        self.stirrer = scene.add_transform_controls(
+            "/stirrer", scale=0.25 * extent, position=tuple(center), disable_rotations=True, depth_test=False,
+            translation_limits=tuple((float(a), float(b)) for a, b in zip(self.lo, self.hi)),  # type: ignore[arg-type]
+        )
+        self._static.append(self.stirrer)
+        self._static.append(scene.add_icosphere("/stirrer/ball", radius=2.0 * self.dx, color=(40, 160, 255),
+                                                opacity=0.5, cast_shadow=False))  # fmt: skip
+        self._static.append(scene.add_grid("/domain/floor", width=size[0], height=size[1], position=(center[0], center[1], self.lo[2]),
+                                           cell_size=self.dx * 4, section_size=self.dx * 16, plane="xy"))  # fmt: skip
+
+        for face in FACES:
+            bc = (info.get("boundaries") or {}).get(face) or {}
+            kind = str(bc.get("type", ""))
+            if kind not in FACE_COLORS:
+                continue
+            axis = "xyz".index(face[0])
+            at = self.lo[axis] if face.endswith("min") else self.hi[axis]
+            dims = size.copy()
+            dims[axis] = max(self.dx * 0.05, 1e-6)
+            pos = center.copy()
+            pos[axis] = at
+            self._static.append(
+                scene.add_box(f"/domain/faces/{face}", color=FACE_COLORS[kind], dimensions=tuple(dims),
+                              position=tuple(pos), opacity=0.18, side="double", cast_shadow=False,
+                              receive_shadow=False)  # fmt: skip
+            )
+            self._static.append(
+                scene.add_label(f"/domain/faces/{face}/label", kind.replace("_", " "), position=tuple(pos),
+                                font_screen_scale=0.8)  # fmt: skip
+            )
+
+        for i, ob in enumerate(info.get("obstacles") or []):
+            kind = ob.get("type")
+            if kind == "box":
+                lo, hi = np.asarray(ob["min"], float), np.asarray(ob["max"], float)
+                self._static.append(
+                    scene.add_box(f"/obstacles/{i}", color=OBSTACLE_COLOR, dimensions=tuple(hi - lo),
+                                  position=tuple(0.5 * (lo + hi)))  # fmt: skip
+                )
+            elif kind == "sphere":
+                self._static.append(
+                    scene.add_icosphere(f"/obstacles/{i}", radius=float(ob["radius"]), color=OBSTACLE_COLOR,
+                                        position=tuple(np.asarray(ob["center"], float)))  # fmt: skip
+                )
+
+        for i, src in enumerate(info.get("sources") or []):
+            center_s = src.get("center") or src.get("position")
+            if center_s is None:
+                continue
+            rate = float(src.get("rate", src.get("strength", 1.0)) or 0.0)
+            color = FACE_COLORS["inflow"] if rate >= 0 else FACE_COLORS["outflow"]
+            radius = float(src.get("radius", 2 * self.dx))
+            self._static.append(
+                scene.add_icosphere(f"/sources/{i}", radius=radius, color=color, opacity=0.35,
+                                    position=tuple(np.asarray(center_s, float)))  # fmt: skip
+            )
+            self._static.append(
+                scene.add_label(f"/sources/{i}/label", "source" if rate >= 0 else "sink",
+                                position=tuple(np.asarray(center_s, float)))  # fmt: skip
+            )
+
+        cam = self.server.initial_camera
+        cam.look_at = tuple(center)
+        cam.position = tuple(center + np.array([0.75, -1.5, 0.7]) * extent)
+        cam.up = (0.0, 0.0, 1.0)
+        for client in self.server.get_clients().values():
+            client.camera.look_at = tuple(center)
+            client.camera.position = tuple(center + np.array([0.75, -1.5, 0.7]) * extent)
+        self._remove_dynamic()
+
+    def _remove_dynamic(self) -> None:
+        for name in ("_fibers", "_particles", "_tracers", "_arrows"):
+            handle = getattr(self, name)
+            if handle is not None:
+                handle.remove()
+                setattr(self, name, None)
+        self._particle_count = -1
+
+    # ----------------------------------------------------------------------------------------------
+    def update(self, snap: Snapshot) -> None:
+        """Move fibers, tracers and slice arrows to the snapshot's state."""
+        scene = self.server.scene
+        segs = fiber_segments(snap.fiber_positions, snap.fiber_offsets)
+        if len(segs):
+            if self._fibers is None:
+                self._fibers = scene.add_line_segments("/fibers/lines", segs, FIBER_COLOR, thickness=4.0,
+                                                       thickness_units="screen")  # fmt: skip
+            else:
+                self._fibers.points = segs  # one colour for all (per-vertex colours render grey in viser 1.1)
+        elif self._fibers is not None:
+            self._fibers.remove()
+            self._fibers = None
+
+        pos = snap.fiber_positions
+        if self.show_particles and len(pos):
+            if self._particles is None or self._particle_count != len(pos):
+                if self._particles is not None:
+                    self._particles.remove()
+                verts, faces = self._sphere
+                self._particles = scene.add_batched_meshes_simple(
+                    "/fibers/particles", verts * (0.35 * self.dx), faces,
+                    batched_wxyzs=np.tile(np.array([1.0, 0.0, 0.0, 0.0], np.float32), (len(pos), 1)),
+                    batched_positions=pos, batched_colors=PARTICLE_COLOR, lod="off", cast_shadow=False, material="toon3",
+                    receive_shadow=False,
+                )  # fmt: skip
+                self._particle_count = len(pos)
+            else:
+                self._particles.batched_positions = pos
+        elif self._particles is not None:
+            self._particles.remove()
+            self._particles = None
+            self._particle_count = -1
+
+        tp, ts = snap.tracer_positions, snap.tracer_speeds
+        if self.show_tracers and len(tp):
+            vmax = self.fixed_speed_max or max(float(np.percentile(ts, 98)) if len(ts) else 0.0, 1e-6)
+            # smooth the colour range so colours do not flicker frame to frame
+            old = self.speed_range[1]
+            vmax = vmax if self.fixed_speed_max or old <= 0 or abs(vmax - old) > 0.5 * old else 0.9 * old + 0.1 * vmax
+            self.speed_range = (0.0, vmax)
+            colors = colormap(ts, 0.0, vmax)
+            if self._tracers is None:
+                self._tracers = scene.add_point_cloud("/tracers", tp, colors, point_size=0.25 * self.dx,
+                                                      point_shape="circle", precision="float32")  # fmt: skip
+            else:
+                self._tracers.points = tp
+                self._tracers.colors = colors
+        elif self._tracers is not None:
+            self._tracers.remove()
+            self._tracers = None
+
+        if snap.slice_points is not None and snap.slice_velocities is not None and len(snap.slice_points):
+            vel = snap.slice_velocities.astype(np.float64)
+            speed = np.linalg.norm(vel, axis=1)
+            ref = max(float(speed.max()), 1e-9)
+            spacing = self._slice_spacing(snap.slice_points)
+            tips = snap.slice_points + vel * (0.9 * spacing / ref)
+            arrows = np.stack([snap.slice_points, tips], axis=1).astype(np.float32)
+            colors = colormap(speed, 0.0, ref)
+            if self._arrows is None:
+                self._arrows = scene.add_arrows("/slice/arrows", arrows, colors, shaft_radius=0.03 * spacing,
+                                                head_radius=0.09 * spacing, head_length=0.25 * spacing)  # fmt: skip
+            else:
+                self._arrows.points = arrows
+                self._arrows.colors = colors
+        elif self._arrows is not None:
+            self._arrows.remove()
+            self._arrows = None
+
+    @staticmethod
+    def _slice_spacing(points: np.ndarray) -> float:
+        if len(points) < 2:
+            return 1.0
+        d = np.abs(np.diff(points, axis=0)).max(axis=1)
+        d = d[d > 0]
+        return float(d.min()) if len(d) else 1.0
+
+
+def slice_points(lo: np.ndarray, hi: np.ndarray, axis: int, fraction: float, count: int = 16) -> np.ndarray:
+    """A `count` x `count` grid of points on the plane normal to `axis` at `fraction` of the domain."""
+    others = [a for a in range(3) if a != axis]
+    ua = lo[others[0]] + (np.arange(count) + 0.5) / count * (hi[others[0]] - lo[others[0]])
+    ub = lo[others[1]] + (np.arange(count) + 0.5) / count * (hi[others[1]] - lo[others[1]])
+    grid_a, grid_b = np.meshgrid(ua, ub, indexing="ij")
+    pts = np.zeros((count * count, 3))
+    pts[:, others[0]] = grid_a.ravel()
+    pts[:, others[1]] = grid_b.ravel()
+    pts[:, axis] = lo[axis] + np.clip(fraction, 0.0, 1.0) * (hi[axis] - lo[axis])
+    return pts
+
+
+def ray_box(origin: np.ndarray, direction: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> Optional[tuple[float, float]]:
+    """Entry and exit distances of a ray through an axis-aligned box, or None when it misses."""
+    d = np.where(np.abs(direction) < 1e-12, 1e-12, direction)
+    t1, t2 = (lo - origin) / d, (hi - origin) / d
+    t_near = float(np.max(np.minimum(t1, t2)))
+    t_far = float(np.min(np.maximum(t1, t2)))
+    if t_far < max(t_near, 0.0):
+        return None
+    return max(t_near, 0.0), t_far

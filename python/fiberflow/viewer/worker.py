@@ -1,0 +1,399 @@
+"""The simulation worker thread: the only thread that touches the `fiberflow.Simulation`.
+
+Everything the page asks for (play, pause, step, parameter changes, pokes, loading another scene,
+recording) arrives as a command on a queue and is applied *between* two steps, so the simulation is
+never read or written while `sim.step` runs (it releases the GIL, and the Rust object is exclusively
+borrowed during a step). The renderer never reads the simulation either: the worker publishes an
+immutable `Snapshot` of what is drawn, at most `snapshot_hz` times per second, and the renderer
+draws the latest one. A failing command (a bad parameter value, a scene that does not load, a step
+that blows up) reports a one-line message through `on_message` and leaves the previous, running
+simulation in place.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures
+import dataclasses
+import queue
+import threading
+import time
+from typing import Any, Callable, Deque, Optional
+
+import numpy as np
+
+# Parameters a user changes between steps (PYAPI.md); values are read back after each change.
+PARAMETERS: tuple[str, ...] = (
+    "coupling_coefficient",
+    "viscosity",
+    "inflow_speed",
+    "fiber_stiffness",
+    "pressure_tolerance",
+    "pressure_solver",
+    "tracer_count",
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Snapshot:
+    """What the renderer draws: copies taken by the worker between two steps."""
+
+    generation: int  # increases each time a different simulation (scene) is loaded or reset
+    time: float
+    step_count: int
+    dt: float
+    fiber_positions: np.ndarray  # (n, 3) float32
+    fiber_offsets: np.ndarray  # (m + 1,) int64
+    tracer_positions: np.ndarray  # (k, 3) float32
+    tracer_speeds: np.ndarray  # (k,) float32
+    diagnostics: dict[str, Any]
+    params: dict[str, Any]
+    steps_per_second: float
+    playing: bool
+    recording: Optional[str]
+    slice_velocities: Optional[np.ndarray]  # (p, 3) at the points of `slice_points`, or None
+    slice_points: Optional[np.ndarray]
+
+
+@dataclasses.dataclass
+class _Poke:
+    points: np.ndarray  # (n, 3) m
+    forces: np.ndarray  # (n, 3) N, applied each step while steps_left > 0
+    steps_left: int
+
+
+class SimWorker:
+    """Runs a simulation in a daemon thread and applies commands between steps.
+
+    `call(fn)` runs `fn(sim)` on the worker thread between two steps and returns a Future; this is
+    the one safe way for other threads (GUI callbacks, tests) to read or change the simulation.
+    """
+
+    def __init__(
+        self,
+        sim: Any,
+        *,
+        scene_name: str,
+        playing: bool = True,
+        snapshot_hz: float = 20.0,
+        on_message: Optional[Callable[[str, str], None]] = None,
+    ) -> None:
+        self._sim = sim
+        self.scene_name = scene_name
+        self._playing = playing
+        self._snapshot_period = 1.0 / max(snapshot_hz, 0.1)
+        self._on_message = on_message or (lambda level, text: None)
+        self._commands: "queue.Queue[tuple[Callable[[Any], Any], concurrent.futures.Future[Any]]]" = queue.Queue()
+        self._pending_steps = 0
+        self._pokes: list[_Poke] = []
+        self._stop = threading.Event()
+        self._snapshot_lock = threading.Lock()
+        self._snapshot: Optional[Snapshot] = None
+        self._snapshot_cond = threading.Condition(self._snapshot_lock)
+        self._last_snapshot_wall = 0.0
+        self._want_snapshot = True
+        self._step_walls: Deque[float] = collections.deque(maxlen=400)
+        self.generation = 0
+        self.poke_count = 0  # pokes accepted (tests wait on it)
+        self.error_count = 0  # commands or steps that failed (tests wait on it)
+        self.last_error: Optional[str] = None
+        self._recorder: Any = None
+        self._record_frames_left = 0
+        self._record_every = 1
+        self._record_dir: Optional[str] = None
+        self._slice: Optional[np.ndarray] = None  # (p, 3) points where the velocity slice is sampled
+        self._thread = threading.Thread(target=self._run, name="fiberflow-sim-worker", daemon=True)
+
+    # ----------------------------------------------------------------------------------------------
+    # lifecycle
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self, timeout: float = 10.0) -> None:
+        self._stop.set()
+        self._commands.put((lambda sim: None, concurrent.futures.Future()))  # wake a paused loop
+        self._thread.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    # ----------------------------------------------------------------------------------------------
+    # commands (any thread)
+    def call(self, fn: Callable[[Any], Any]) -> "concurrent.futures.Future[Any]":
+        """Run `fn(sim)` on the worker thread between two steps; the Future holds its result."""
+        fut: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        self._commands.put((fn, fut))
+        return fut
+
+    def play(self) -> None:
+        self.call(lambda sim: self._set_playing(True))
+
+    def pause(self) -> None:
+        self.call(lambda sim: self._set_playing(False))
+
+    def step_once(self) -> None:
+        """Pause and advance exactly one step."""
+
+        def do(sim: Any) -> None:
+            self._playing = False
+            self._pending_steps += 1
+
+        self.call(do)
+
+    def reset(self) -> None:
+        def do(sim: Any) -> None:
+            sim.reset()
+            self._pokes.clear()
+            self._step_walls.clear()
+            self.generation += 1
+            self._want_snapshot = True
+
+        self._checked(do, "reset")
+
+    def set_param(self, name: str, value: Any) -> "concurrent.futures.Future[Any]":
+        """Set one of PARAMETERS; on a ValueError the old value stays and a message is shown."""
+        if name not in PARAMETERS:
+            raise KeyError(name)
+
+        def do(sim: Any) -> Any:
+            setattr(sim, name, value)
+            self._want_snapshot = True
+            return getattr(sim, name)
+
+        return self._checked(do, f"{name} = {value!r}")
+
+    def load(self, loader: Callable[[], Any], name: str) -> "concurrent.futures.Future[Any]":
+        """Replace the simulation by `loader()`; on failure the running one is kept."""
+
+        def do(sim: Any) -> str:
+            new = loader()  # raises -> old simulation untouched
+            self._finish_recording()
+            self._sim = new
+            self.scene_name = name
+            self._pokes.clear()
+            self._pending_steps = 0
+            self._step_walls.clear()
+            self.generation += 1
+            self._want_snapshot = True
+            return name
+
+        return self._checked(do, f"loading scene '{name}'")
+
+    def poke(self, points: np.ndarray, forces: np.ndarray, steps: int) -> None:
+        """Push the fluid: add `forces` (N) at `points` (m) during the next `steps` steps."""
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        frc = np.ascontiguousarray(forces, dtype=np.float64).reshape(-1, 3)
+
+        def do(sim: Any) -> None:
+            self._pokes.append(_Poke(pts, frc, max(int(steps), 1)))
+            self.poke_count += 1
+
+        self.call(do)
+
+    def set_slice(self, points: Optional[np.ndarray]) -> None:
+        pts = None if points is None else np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+
+        def do(sim: Any) -> None:
+            self._slice = pts
+            self._want_snapshot = True
+
+        self.call(do)
+
+    def record(self, frames: int, out_dir: str, formats: list[str]) -> "concurrent.futures.Future[Any]":
+        """Record the next `frames` frames with `fiberflow.export.Recorder`."""
+
+        def do(sim: Any) -> str:
+            import fiberflow.export
+
+            if self._recorder is not None:
+                raise RuntimeError(f"already recording into {self._record_dir}")
+            if frames < 1:
+                raise ValueError(f"frames must be >= 1, got {frames}")
+            self._recorder = fiberflow.export.Recorder(sim, out_dir, formats=list(formats))
+            self._record_dir = out_dir
+            self._record_frames_left = int(frames)
+            frame_rate = _scene_frame_rate(sim)
+            self._record_every = max(1, round(1.0 / (frame_rate * sim.dt))) if frame_rate else 1
+            self._recorder.capture()  # the current state is the first frame
+            self._record_frames_left -= 1
+            self._want_snapshot = True
+            if self._record_frames_left <= 0:
+                self._finish_recording()
+            return out_dir
+
+        return self._checked(do, f"recording {frames} frames")
+
+    # ----------------------------------------------------------------------------------------------
+    # reading (any thread)
+    def latest(self) -> Optional[Snapshot]:
+        with self._snapshot_lock:
+            return self._snapshot
+
+    def wait_snapshot(self, newer_than: Optional[Snapshot], timeout: float) -> Optional[Snapshot]:
+        """Block until a snapshot other than `newer_than` is published (or `timeout` passes)."""
+        with self._snapshot_cond:
+            self._snapshot_cond.wait_for(lambda: self._snapshot is not newer_than or self._stop.is_set(), timeout)
+            return self._snapshot
+
+    @property
+    def playing(self) -> bool:
+        return self._playing
+
+    def steps_per_second(self) -> float:
+        walls = list(self._step_walls)
+        now = time.perf_counter()
+        recent = [w for w in walls if now - w < 2.0]
+        if len(recent) < 2:
+            return 0.0
+        span = max(now - recent[0], recent[-1] - recent[0])
+        return (len(recent) - 1) / span if span > 0 else 0.0
+
+    # ----------------------------------------------------------------------------------------------
+    # worker thread
+    def _set_playing(self, playing: bool) -> None:
+        self._playing = playing
+        self._want_snapshot = True
+
+    def _checked(self, fn: Callable[[Any], Any], what: str) -> "concurrent.futures.Future[Any]":
+        def wrapped(sim: Any) -> Any:
+            try:
+                return fn(sim)
+            except Exception as exc:  # noqa: BLE001 - any failure becomes a message, never a dead worker
+                self._report_error(f"{what} failed: {_one_line(exc)}")
+                raise
+
+        return self.call(wrapped)
+
+    def _report_error(self, text: str) -> None:
+        self.error_count += 1
+        self.last_error = text
+        self._on_message("error", text)
+
+    def _drain_commands(self, block: bool) -> None:
+        timeout = 0.05 if block else None
+        while True:
+            try:
+                fn, fut = self._commands.get(block=block, timeout=timeout) if block else self._commands.get_nowait()
+            except queue.Empty:
+                return
+            block = False
+            if fut.set_running_or_notify_cancel():
+                try:
+                    fut.set_result(fn(self._sim))
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller through the Future
+                    fut.set_exception(exc)
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            stepping = self._playing or self._pending_steps > 0
+            self._drain_commands(block=not stepping and not self._want_snapshot)
+            if self._stop.is_set():
+                break
+            if self._playing or self._pending_steps > 0:
+                self._step()
+            now = time.perf_counter()
+            if self._want_snapshot or now - self._last_snapshot_wall >= self._snapshot_period:
+                self._publish(now)
+
+    def _step(self) -> None:
+        sim = self._sim
+        try:
+            if self._pokes:
+                pts = np.concatenate([p.points for p in self._pokes])
+                frc = np.concatenate([p.forces for p in self._pokes])
+                sim.fluid.add_force(pts, frc)
+                for p in self._pokes:
+                    p.steps_left -= 1
+                self._pokes = [p for p in self._pokes if p.steps_left > 0]
+            sim.step(1)
+        except Exception as exc:  # noqa: BLE001 - a blow-up pauses the run and says why
+            self._playing = False
+            self._pending_steps = 0
+            self._pokes.clear()
+            self._report_error(
+                f"step {_safe(lambda: sim.step_count)} failed: {_one_line(exc)} - paused; "
+                "undo the last change and press Play, or press Reset"
+            )
+            self._want_snapshot = True
+            return
+        if self._pending_steps > 0:
+            self._pending_steps -= 1
+            self._want_snapshot = True
+        self._step_walls.append(time.perf_counter())
+        if self._recorder is not None and sim.step_count % self._record_every == 0:
+            try:
+                self._recorder.capture()
+                self._record_frames_left -= 1
+                if self._record_frames_left <= 0:
+                    self._finish_recording()
+            except Exception as exc:  # noqa: BLE001
+                self._recorder = None
+                self._report_error(f"recording failed: {_one_line(exc)}")
+
+    def _finish_recording(self) -> None:
+        rec, self._recorder = self._recorder, None
+        if rec is None:
+            return
+        try:
+            written = rec.close()
+            n = len(written) if written is not None else 0
+            self._on_message("info", f"recording finished: {n} files written to {self._record_dir}")
+        except Exception as exc:  # noqa: BLE001
+            self._report_error(f"recording failed while closing: {_one_line(exc)}")
+        self._want_snapshot = True
+
+    def _publish(self, now: float) -> None:
+        sim = self._sim
+        try:
+            fibers, tracers = sim.fibers, sim.tracers
+            slice_vel = None
+            if self._slice is not None and len(self._slice):
+                slice_vel = np.asarray(sim.fluid.velocity_at(self._slice), dtype=np.float32)
+            snap = Snapshot(
+                generation=self.generation,
+                time=float(sim.time),
+                step_count=int(sim.step_count),
+                dt=float(sim.dt),
+                fiber_positions=np.asarray(fibers.positions, dtype=np.float32),
+                fiber_offsets=np.asarray(fibers.offsets, dtype=np.int64),
+                tracer_positions=np.asarray(tracers.positions, dtype=np.float32),
+                tracer_speeds=np.asarray(tracers.speeds, dtype=np.float32),
+                diagnostics=dict(sim.diagnostics()),
+                params={name: _safe(lambda n=name: getattr(sim, n)) for name in PARAMETERS},
+                steps_per_second=self.steps_per_second() if self._playing else 0.0,
+                playing=self._playing,
+                recording=self._record_dir if self._recorder is not None else None,
+                slice_velocities=slice_vel,
+                slice_points=self._slice,
+            )
+        except Exception as exc:  # noqa: BLE001 - keep the last good snapshot
+            self._report_error(f"reading the simulation state failed: {_one_line(exc)}")
+            self._want_snapshot = False
+            self._last_snapshot_wall = now
+            return
+        with self._snapshot_cond:
+            self._snapshot = snap
+            self._snapshot_cond.notify_all()
+        self._want_snapshot = False
+        self._last_snapshot_wall = now
+
+
+def _scene_frame_rate(sim: Any) -> Optional[float]:
+    for name in ("frame_rate", "fps"):
+        value = getattr(sim, name, None)
+        if isinstance(value, (int, float)) and value > 0:
+            return float(value)
+    return None
+
+
+def _safe(fn: Callable[[], Any]) -> Any:
+    try:
+        return fn()
+    except Exception:  # noqa: BLE001
+        return None
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
