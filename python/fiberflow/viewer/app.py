@@ -422,7 +422,7 @@ class Viewer:
                 if rescale or value > slider.max:
                     top = _nice_ceiling(4.0 * abs(value)) if value else 1.0
                     slider.min, slider.max = 0.0, top
-                    slider.step = top / 200.0
+                    slider.step = top / 100.0
                 slider.value = float(value)
             for name in LOG_SLIDERS:
                 value = params.get(name)
@@ -488,7 +488,7 @@ class Viewer:
             f"- kinetic energy: `{_fmt(d.get('kinetic_energy'))}` J, CFL `{_fmt(d.get('cfl'))}`",
         ]
         self.gui_stats.content = "\n".join(lines)
-        self.gui_status.content = (f"{'▶' if snap.playing else '⏸'} t = {snap.time:.4f} s · step {snap.step_count} · "
+        self.gui_status.content = (f"{'playing' if snap.playing else 'paused'}: t = {snap.time:.4f} s · step {snap.step_count} · "
                                    f"{snap.steps_per_second:.0f} steps/s")  # fmt: skip
         lo, hi = self.drawer.speed_range
         self.gui_legend.content = scene_mod.legend_html(lo, hi)

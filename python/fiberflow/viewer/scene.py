@@ -140,7 +140,7 @@ class SceneDrawer:
     def build_static(self, info: dict[str, Any]) -> None:
         """(Re)draw the parts that do not move: domain box, boundary faces, obstacles."""
         scene = self.server.scene
-        for handle in self._static:
+        for handle in reversed(self._static):  # children before their parents
             handle.remove()
         self._static = []
         size = np.asarray(info["domain"]["size"], dtype=np.float64)

@@ -1,0 +1,253 @@
+# Drives the live viewer through a real browser (Playwright + Debian's headless chromium with
+# software WebGL) and checks the running simulation through the Python objects in this process:
+# the scene is drawn (fiber-coloured pixels where the fibers are, gone when they are hidden); Step
+# advances simulated time by exactly one dt; the coupling slider changes the running simulation's
+# parameter; a click in the scene (poke) raises the fluid's kinetic energy above the same step
+# without the poke; a failing action shows a message in the page and the run goes on; two tabs
+# watch at once.
+from __future__ import annotations
+
+import io
+import os
+import re
+import shutil
+import socket
+import time
+from typing import Any, Callable, Iterator
+
+import numpy as np
+import pytest
+
+pytest.importorskip("viser")
+pytest.importorskip("PIL")
+sync_api = pytest.importorskip("playwright.sync_api")
+fiberflow = pytest.importorskip("fiberflow")
+
+from PIL import Image  # noqa: E402
+
+from fiberflow.viewer.app import Viewer  # noqa: E402
+
+CHROMIUM = os.environ.get("FIBERFLOW_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+if not os.path.exists(CHROMIUM):
+    pytest.skip(f"Debian chromium not found at {CHROMIUM} (run python/fiberflow/viewer/setup_browser.sh)",
+                allow_module_level=True)  # fmt: skip
+
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-dev-shm-usage",
+]
+SCENE = "hair-in-current"
+TIMEOUT = 90.0  # seconds; software WebGL on a busy 2-core machine is slow to start
+
+
+def wait_for(cond: Callable[[], Any], timeout: float = TIMEOUT, what: str = "condition", poll: float = 0.05) -> Any:
+    """Poll `cond` until it returns something truthy; fail naming `what` after `timeout` seconds."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = cond()
+        if value is not None and value is not False and (not isinstance(value, (int, float)) or value):
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+        time.sleep(poll)
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def on_sim(viewer: Viewer, fn: Callable[[Any], Any]) -> Any:
+    """Run `fn(sim)` on the worker thread between two steps (the one safe way to touch the sim)."""
+    return viewer.worker.call(fn).result(TIMEOUT)
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def viewer(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Viewer]:
+    sim = fiberflow.load(SCENE)
+    v = Viewer(sim, scene_name=SCENE, port=free_port(), playing=False, out_dir=tmp_path_factory.mktemp("runs"))
+    v.start()
+    yield v
+    v.stop()
+
+
+@pytest.fixture(scope="module")
+def page(browser: Any, viewer: Viewer) -> Iterator[Any]:
+    pg = browser.new_page(viewport={"width": 1280, "height": 800})
+    pg.set_default_timeout(TIMEOUT * 1000)
+    pg.goto(viewer.url)
+    pg.locator("canvas").first.wait_for()
+    pg.get_by_text("simulated time").first.wait_for()  # the stats panel: connected and drawn once
+    wait_for(lambda: len(viewer.server.get_clients()) >= 1, what="the page to connect")
+    yield pg
+    pg.close()
+
+
+def canvas_rgb(page: Any) -> np.ndarray:
+    """The part of the 3D canvas that no overlay covers (notifications on the left, panel on the right)."""
+    png = page.locator("canvas").first.screenshot()
+    rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+    width = rgb.shape[1]
+    return rgb[:, int(0.26 * width) : int(0.68 * width)]
+
+
+def fiber_pixels(rgb: np.ndarray) -> int:
+    """Pixels of the fibers' orange (lines (235, 90, 20), particles (255, 150, 40), shaded)."""
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return int(np.count_nonzero((r > 150) & (r - g > 60) & (g - b > 15) & (b < 110)))
+
+
+def control(page: Any, label: str, inner: str = "input") -> Any:
+    """The page element (`inner`: a CSS selector) of the panel control in the row labelled `label`."""
+    row = page.locator(f'xpath=//label[normalize-space(text())="{label}"]/ancestor::div[contains(@class, "mantine-Flex-root")][1]')
+    return row.locator(inner).first
+
+
+def click(page: Any, name: str) -> None:
+    page.get_by_role("button", name=name, exact=True).click()
+
+
+def pause(page: Any, viewer: Viewer) -> None:
+    click(page, "Pause")
+    wait_for(lambda: not viewer.worker.playing, what="the simulation to pause")
+    on_sim(viewer, lambda sim: None)  # the step in flight (if any) is done
+
+
+def test_scene_is_drawn_where_the_fibers_are(page: Any, viewer: Viewer) -> None:
+    pause(page, viewer)
+    background = np.array([255, 255, 255])
+    shown = wait_for(lambda: (lambda rgb: rgb if fiber_pixels(rgb) > 150 else None)(canvas_rgb(page)),
+                     what="fiber-coloured pixels on the canvas")  # fmt: skip
+    assert np.abs(shown - background).sum(axis=-1).max() > 100  # not an empty background
+    drawer = viewer.drawer
+    try:
+        for handle in (drawer._fibers, drawer._particles):
+            handle.visible = False
+        hidden = wait_for(lambda: (lambda rgb: rgb if fiber_pixels(rgb) < 0.05 * fiber_pixels(shown) else None)(
+            canvas_rgb(page)), what="the fiber pixels to vanish with the fibers hidden")  # fmt: skip
+        changed = np.abs(shown - hidden).sum(axis=-1) > 60
+        # the pixels that changed are the fibers' (the rest: their shaded sides, antialiased edges, and
+        # what they hid): a good part of them fiber-coloured in the shown frame, none far from a fiber pixel
+        assert np.count_nonzero(changed) > 150
+        assert fiber_pixels(np.where(changed[..., None], shown, 255)) > 0.25 * np.count_nonzero(changed)
+    finally:
+        for handle in (drawer._fibers, drawer._particles):
+            handle.visible = True
+
+
+def test_step_advances_simulated_time_by_exactly_one_dt(page: Any, viewer: Viewer) -> None:
+    pause(page, viewer)
+    t0, n0, dt = on_sim(viewer, lambda sim: (sim.time, sim.step_count, sim.dt))
+    click(page, "Step")
+    wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) > n0, what="the Step button to take a step")
+    page.get_by_text(re.compile(rf"step {n0 + 1}\b")).first.wait_for()  # the page shows the new state
+    t1, n1 = on_sim(viewer, lambda sim: (sim.time, sim.step_count))
+    assert n1 == n0 + 1
+    assert t1 - t0 == pytest.approx(dt, rel=1e-9, abs=1e-15)
+    assert not viewer.worker.playing
+
+
+def test_coupling_slider_changes_the_running_simulation(page: Any, viewer: Viewer) -> None:
+    click(page, "Play")
+    wait_for(lambda: viewer.worker.playing, what="the simulation to play")
+    before = on_sim(viewer, lambda sim: sim.coupling_coefficient)
+    slider = viewer.sliders["coupling_coefficient"]
+    thumb = control(page, "Coupling", inner="[role=slider]")
+    thumb.focus()
+    thumb.press("ArrowRight" if slider.value + slider.step <= slider.max else "ArrowLeft")
+    changed = wait_for(lambda: (lambda c: c if c != before else None)(on_sim(viewer, lambda s: s.coupling_coefficient)),
+                       what="the coupling coefficient to change")  # fmt: skip
+    assert changed == pytest.approx(slider.value, rel=1e-5)
+    assert 0 < abs(changed - before) <= 1.001 * slider.step  # one notch of the slider
+    n0 = on_sim(viewer, lambda sim: sim.step_count)
+    wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) > n0 + 2, what="the run to go on after the change")
+    pause(page, viewer)
+
+
+def test_poke_raises_kinetic_energy(page: Any, viewer: Viewer) -> None:
+    pause(page, viewer)
+    # the reference: one step from the initial state without a poke (the run is deterministic)
+    click(page, "Reset")
+    wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) == 0, what="the reset")
+    click(page, "Step")
+    wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) == 1, what="the reference step")
+    ke_ref = on_sim(viewer, lambda sim: sim.fluid.kinetic_energy)
+    click(page, "Reset")
+    wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) == 0, what="the second reset")
+    ke_start = on_sim(viewer, lambda sim: sim.fluid.kinetic_energy)
+
+    # the same step with a poke: one click in the middle of the canvas, pushing for one step
+    steps_box = control(page, "Poke steps")
+    steps_box.fill("1")
+    steps_box.press("Enter")
+    wait_for(lambda: int(viewer.gui_poke_steps.value) == 1, what="poke steps = 1")
+    pokes = viewer.worker.poke_count
+    box = page.locator("canvas").first.bounding_box()
+    page.mouse.click(box["x"] + 0.35 * box["width"], box["y"] + 0.5 * box["height"])
+    wait_for(lambda: viewer.worker.poke_count > pokes, what="the click to register a poke")
+    click(page, "Step")
+    wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) == 1, what="the poked step")
+    ke_poke = on_sim(viewer, lambda sim: sim.fluid.kinetic_energy)
+
+    # expected injection: a ball of radius 2 dx given the poke speed, minus what the projection removes
+    dx = viewer.drawer.dx
+    mass = viewer._info.get("density", 1000.0) * 4.0 / 3.0 * np.pi * (2 * dx) ** 3
+    injected = 0.5 * mass * float(viewer.gui_poke_speed.value) ** 2
+    assert ke_poke > ke_ref + 0.05 * injected, (ke_start, ke_ref, ke_poke, injected)
+
+
+def test_failed_load_shows_a_message_and_the_run_goes_on(page: Any, viewer: Viewer) -> None:
+    errors = viewer.worker.error_count
+    box = control(page, "Scene file", inner="input, textarea")
+    box.fill("/nonexistent/missing-scene.toml")
+    click(page, "Load")
+    wait_for(lambda: viewer.worker.error_count > errors, what="the load to fail")
+    page.get_by_text("missing-scene.toml").first.wait_for()  # the message is in the page
+    assert viewer.worker.scene_name == SCENE
+    click(page, "Play")
+    n0 = on_sim(viewer, lambda sim: sim.step_count)
+    wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) > n0 + 2, what="the old scene to keep running")
+    pause(page, viewer)
+
+
+def test_invalid_parameter_is_refused_with_a_message(page: Any, viewer: Viewer) -> None:
+    errors = viewer.worker.error_count
+    before = on_sim(viewer, lambda sim: sim.viscosity)
+    fut = viewer.worker.set_param("viscosity", -1.0)
+    with pytest.raises(ValueError):
+        fut.result(TIMEOUT)
+    wait_for(lambda: viewer.worker.error_count > errors, what="the refusal to be reported")
+    page.get_by_text("viscosity = -1.0 failed").first.wait_for()
+    assert on_sim(viewer, lambda sim: sim.viscosity) == before
+
+
+def test_two_tabs_watch_the_same_run(browser: Any, page: Any, viewer: Viewer) -> None:
+    second = browser.new_page(viewport={"width": 900, "height": 700})
+    try:
+        second.set_default_timeout(TIMEOUT * 1000)
+        second.goto(viewer.url)
+        second.get_by_text("simulated time").first.wait_for()
+        wait_for(lambda: len(viewer.server.get_clients()) >= 2, what="two connected tabs")
+        n0 = on_sim(viewer, lambda sim: sim.step_count)
+        click(second, "Step")  # a step from one tab shows in both
+        wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) == n0 + 1, what="the step from the second tab")
+        page.get_by_text(re.compile(rf"step {n0 + 1}\b")).first.wait_for()
+        second.get_by_text(re.compile(rf"step {n0 + 1}\b")).first.wait_for()
+    finally:
+        second.close()
