@@ -108,14 +108,15 @@ def canvas_rgb(page: Any) -> np.ndarray:
 
 
 def fiber_pixels(rgb: np.ndarray) -> int:
-    """Pixels of the fibers' orange (lines (235, 90, 20), particles (255, 150, 40), shaded)."""
+    """Pixels of the fibers' red (lines (225, 40, 30), particles (240, 70, 40), shaded); tracers are
+    viridis (purple to yellow), walls grey or pale, so only the fibers and the stirrer's red arrow are red."""
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    return int(np.count_nonzero((r > 150) & (r - g > 60) & (g - b > 15) & (b < 110)))
+    return int(np.count_nonzero((r > 140) & (r - g > 80) & (r - b > 80)))
 
 
 def control(page: Any, label: str, inner: str = "input") -> Any:
     """The page element (`inner`: a CSS selector) of the panel control in the row labelled `label`."""
-    row = page.locator(f'xpath=//label[normalize-space(text())="{label}"]/ancestor::div[contains(@class, "mantine-Flex-root")][1]')
+    row = page.locator(f'xpath=//label[normalize-space(.)="{label}"]/ancestor::div[contains(@class, "mantine-Flex-root")][1]')
     return row.locator(inner).first
 
 
@@ -139,7 +140,7 @@ def test_scene_is_drawn_where_the_fibers_are(page: Any, viewer: Viewer) -> None:
     try:
         for handle in (drawer._fibers, drawer._particles):
             handle.visible = False
-        hidden = wait_for(lambda: (lambda rgb: rgb if fiber_pixels(rgb) < 0.05 * fiber_pixels(shown) else None)(
+        hidden = wait_for(lambda: (lambda rgb: rgb if fiber_pixels(shown) - fiber_pixels(rgb) > 150 else None)(
             canvas_rgb(page)), what="the fiber pixels to vanish with the fibers hidden")  # fmt: skip
         changed = np.abs(shown - hidden).sum(axis=-1) > 60
         # the pixels that changed are the fibers' (the rest: their shaded sides, antialiased edges, and
@@ -159,7 +160,8 @@ def test_step_advances_simulated_time_by_exactly_one_dt(page: Any, viewer: Viewe
     page.get_by_text(re.compile(rf"step {n0 + 1}\b")).first.wait_for()  # the page shows the new state
     t1, n1 = on_sim(viewer, lambda sim: (sim.time, sim.step_count))
     assert n1 == n0 + 1
-    assert t1 - t0 == pytest.approx(dt, rel=1e-9, abs=1e-15)
+    # exactly one dt, to the resolution of the simulation clock (single precision): t0 + dt rounded
+    assert abs(t1 - (t0 + dt)) <= float(np.spacing(np.float32(t1)))
     assert not viewer.worker.playing
 
 
@@ -168,13 +170,15 @@ def test_coupling_slider_changes_the_running_simulation(page: Any, viewer: Viewe
     wait_for(lambda: viewer.worker.playing, what="the simulation to play")
     before = on_sim(viewer, lambda sim: sim.coupling_coefficient)
     slider = viewer.sliders["coupling_coefficient"]
-    thumb = control(page, "Coupling", inner="[role=slider]")
+    thumb = control(page, "log10 coupling (kg/s)", inner="[role=slider]")
     thumb.focus()
-    thumb.press("ArrowRight" if slider.value + slider.step <= slider.max else "ArrowLeft")
+    up = slider.value + slider.step <= slider.max
+    thumb.press("ArrowRight" if up else "ArrowLeft")
     changed = wait_for(lambda: (lambda c: c if c != before else None)(on_sim(viewer, lambda s: s.coupling_coefficient)),
                        what="the coupling coefficient to change")  # fmt: skip
-    assert changed == pytest.approx(slider.value, rel=1e-5)
-    assert 0 < abs(changed - before) <= 1.001 * slider.step  # one notch of the slider
+    # the slider shows log10 of the coefficient: one notch multiplies it by 10^step
+    assert changed == pytest.approx(10.0**slider.value, rel=1e-5)
+    assert (changed > before) == up
     n0 = on_sim(viewer, lambda sim: sim.step_count)
     wait_for(lambda: on_sim(viewer, lambda sim: sim.step_count) > n0 + 2, what="the run to go on after the change")
     pause(page, viewer)

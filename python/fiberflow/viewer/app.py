@@ -44,7 +44,10 @@ HELP = """\
 """
 
 
-LOG_SLIDERS = ("viscosity", "pressure_tolerance")  # sliders that show log10 of the parameter
+# sliders that show log10 of the parameter (the values span orders of magnitude), and the range of
+# decades each one spans around the scene's own value when a scene is loaded
+LOG_SLIDERS = ("coupling_coefficient", "fiber_stiffness", "viscosity", "pressure_tolerance")
+LOG_RANGE = {"coupling_coefficient": (-3, 2), "fiber_stiffness": (-3, 3), "viscosity": (-2, 3)}
 
 
 class PortInUseError(OSError):
@@ -193,12 +196,16 @@ class Viewer:
 
         self.sliders: dict[str, Any] = {}
         with gui.add_folder("Parameters"):
-            for name, label in (
-                ("coupling_coefficient", "Coupling"),
-                ("inflow_speed", "Inflow speed (m/s)"),
-                ("fiber_stiffness", "Fiber stiffness"),
-            ):
-                self.sliders[name] = gui.add_slider(label, min=0.0, max=1.0, step=0.01, initial_value=0.0)
+            self.sliders["coupling_coefficient"] = gui.add_slider(
+                "log10 coupling (kg/s)", min=-8.0, max=0.0, step=0.05, initial_value=-5.0,
+                hint="drag coefficient between fibers and fluid, 10^value kg/s",
+            )
+            self.sliders["inflow_speed"] = gui.add_slider("Inflow speed (m/s)", min=0.0, max=1.0, step=0.01,
+                                                          initial_value=0.0)  # fmt: skip
+            self.sliders["fiber_stiffness"] = gui.add_slider(
+                "log10 fiber stiffness", min=-12.0, max=0.0, step=0.05, initial_value=-8.0,
+                hint="bending stiffness of the fibers, 10^value in the scene's units",
+            )
             self.sliders["viscosity"] = gui.add_slider(
                 "log10 viscosity (m²/s)", min=-8.0, max=0.0, step=0.05, initial_value=-6.0
             )
@@ -399,11 +406,12 @@ class Viewer:
             origin = info["domain"].get("origin")
             if origin is not None:
                 info["origin"] = origin
-            for attr in ("density", "rho"):
-                v = getattr(sim, attr, None) or getattr(getattr(sim, "fluid", None), attr, None)
-                if isinstance(v, (int, float)) and v > 0:
-                    info["density"] = float(v)
-                    break
+            try:
+                density = (getattr(sim, "scene", None) or {}).get("fluid", {}).get("density")
+            except Exception:  # noqa: BLE001
+                density = None
+            if isinstance(density, (int, float)) and density > 0:
+                info["density"] = float(density)
             return info
 
         return self.worker.call(read).result(30.0)
@@ -412,7 +420,7 @@ class Viewer:
         """Show the simulation's parameter values in the panel (and fit slider ranges on a new scene)."""
         self._syncing = True
         try:
-            for name in ("coupling_coefficient", "inflow_speed", "fiber_stiffness"):
+            for name in ("inflow_speed",):
                 value = params.get(name)
                 slider = self.sliders[name]
                 if not isinstance(value, (int, float)):
@@ -429,6 +437,10 @@ class Viewer:
                 slider = self.sliders[name]
                 if isinstance(value, (int, float)) and value > 0:
                     slider.disabled = False
+                    if rescale and name in LOG_RANGE:
+                        decade = math.floor(math.log10(value))
+                        below, above = LOG_RANGE[name]
+                        slider.min, slider.max = float(decade + below), float(decade + above)
                     exponent = round(math.log10(value) / slider.step) * slider.step
                     slider.value = float(np.clip(exponent, slider.min, slider.max))
                 else:
@@ -445,6 +457,7 @@ class Viewer:
     def _render_loop(self) -> None:
         last: Optional[Snapshot] = None
         last_stats = 0.0
+        params_version = 0
         period = 1.0 / max(self.render_hz, 0.1)
         while not self._stop.is_set():
             snap = self.worker.wait_snapshot(last, timeout=0.5)
@@ -460,6 +473,10 @@ class Viewer:
                     self._sync_params(self._info["params"], rescale=True)
                     self._set_quietly(self.gui_scene, self.worker.scene_name)
                     self._update_slice()
+                    params_version = snap.params_version
+                if snap.params_version != params_version:  # restored after a blow-up: show the old values
+                    self._sync_params(snap.params)
+                    params_version = snap.params_version
                 with self.server.atomic():
                     self.drawer.update(snap)
                 if t0 - last_stats > 0.25 or not snap.playing:

@@ -31,8 +31,8 @@ _VIRIDIS = np.array(
     dtype=np.float64,
 )
 
-FIBER_COLOR = (235, 90, 20)
-PARTICLE_COLOR = (255, 150, 40)
+FIBER_COLOR = (225, 40, 30)
+PARTICLE_COLOR = (240, 70, 40)
 DOMAIN_COLOR = (110, 120, 140)
 OBSTACLE_COLOR = (150, 150, 160)
 FACE_COLORS = {
@@ -219,11 +219,11 @@ class SceneDrawer:
 
         cam = self.server.initial_camera
         cam.look_at = tuple(center)
-        cam.position = tuple(center + np.array([0.75, -1.5, 0.7]) * extent)
+        cam.position = tuple(center + np.array([0.55, -1.1, 0.5]) * extent)
         cam.up = (0.0, 0.0, 1.0)
         for client in self.server.get_clients().values():
             client.camera.look_at = tuple(center)
-            client.camera.position = tuple(center + np.array([0.75, -1.5, 0.7]) * extent)
+            client.camera.position = tuple(center + np.array([0.55, -1.1, 0.5]) * extent)
         self._remove_dynamic()
 
     def _remove_dynamic(self) -> None:
@@ -241,7 +241,7 @@ class SceneDrawer:
         segs = fiber_segments(snap.fiber_positions, snap.fiber_offsets)
         if len(segs):
             if self._fibers is None:
-                self._fibers = scene.add_line_segments("/fibers/lines", segs, FIBER_COLOR, thickness=4.0,
+                self._fibers = scene.add_line_segments("/fibers/lines", segs, FIBER_COLOR, thickness=5.0,
                                                        thickness_units="screen")  # fmt: skip
             else:
                 self._fibers.points = segs  # one colour for all (per-vertex colours render grey in viser 1.1)
@@ -256,7 +256,7 @@ class SceneDrawer:
                     self._particles.remove()
                 verts, faces = self._sphere
                 self._particles = scene.add_batched_meshes_simple(
-                    "/fibers/particles", verts * (0.35 * self.dx), faces,
+                    "/fibers/particles", verts * (0.4 * self.dx), faces,
                     batched_wxyzs=np.tile(np.array([1.0, 0.0, 0.0, 0.0], np.float32), (len(pos), 1)),
                     batched_positions=pos, batched_colors=PARTICLE_COLOR, lod="off", cast_shadow=False, material="toon3",
                     receive_shadow=False,
@@ -278,7 +278,7 @@ class SceneDrawer:
             self.speed_range = (0.0, vmax)
             colors = colormap(ts, 0.0, vmax)
             if self._tracers is None:
-                self._tracers = scene.add_point_cloud("/tracers", tp, colors, point_size=0.25 * self.dx,
+                self._tracers = scene.add_point_cloud("/tracers", tp, colors, point_size=0.12 * self.dx,
                                                       point_shape="circle", precision="float32")  # fmt: skip
             else:
                 self._tracers.points = tp

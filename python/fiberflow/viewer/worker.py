@@ -48,6 +48,7 @@ class Snapshot:
     tracer_speeds: np.ndarray  # (k,) float32
     diagnostics: dict[str, Any]
     params: dict[str, Any]
+    params_version: int
     steps_per_second: float
     playing: bool
     recording: Optional[str]
@@ -102,6 +103,9 @@ class SimWorker:
         self._record_every = 1
         self._record_dir: Optional[str] = None
         self._slice: Optional[np.ndarray] = None  # (p, 3) points where the velocity slice is sampled
+        self._good: Optional[bytes] = None  # a checkpoint of a state known to step fine (sim.checkpoint())
+        self._good_wall = 0.0
+        self.params_version = 0  # increases when parameters change behind the panel's back (a restore)
         self._thread = threading.Thread(target=self._run, name="fiberflow-sim-worker", daemon=True)
 
     # ----------------------------------------------------------------------------------------------
@@ -144,6 +148,7 @@ class SimWorker:
     def reset(self) -> None:
         def do(sim: Any) -> None:
             sim.reset()
+            self._good = None
             self._pokes.clear()
             self._step_walls.clear()
             self.generation += 1
@@ -157,6 +162,7 @@ class SimWorker:
             raise KeyError(name)
 
         def do(sim: Any) -> Any:
+            self._save_good(sim)  # a blow-up caused by this value rolls back to here
             setattr(sim, name, value)
             self._want_snapshot = True
             return getattr(sim, name)
@@ -170,6 +176,7 @@ class SimWorker:
             new = loader()  # raises -> old simulation untouched
             self._finish_recording()
             self._sim = new
+            self._good = None
             self.scene_name = name
             self._pokes.clear()
             self._pending_steps = 0
@@ -213,8 +220,7 @@ class SimWorker:
             self._recorder = fiberflow.export.Recorder(sim, out_dir, formats=list(formats))
             self._record_dir = out_dir
             self._record_frames_left = int(frames)
-            frame_rate = _scene_frame_rate(sim)
-            self._record_every = max(1, round(1.0 / (frame_rate * sim.dt))) if frame_rate else 1
+            self._record_every = _steps_per_frame(sim)
             self._recorder.capture()  # the current state is the first frame
             self._record_frames_left -= 1
             self._want_snapshot = True
@@ -307,20 +313,29 @@ class SimWorker:
                     p.steps_left -= 1
                 self._pokes = [p for p in self._pokes if p.steps_left > 0]
             sim.step(1)
-        except Exception as exc:  # noqa: BLE001 - a blow-up pauses the run and says why
+        except Exception as exc:  # noqa: BLE001 - a blow-up pauses the run, rolls back and says why
             self._playing = False
             self._pending_steps = 0
             self._pokes.clear()
-            self._report_error(
-                f"step {_safe(lambda: sim.step_count)} failed: {_one_line(exc)} - paused; "
-                "undo the last change and press Play, or press Reset"
-            )
+            failed_at = _safe(lambda: sim.step_count)
+            restored = ""
+            if self._good is not None:
+                try:
+                    sim.restore(self._good)
+                    restored = f"; restored the last good state (step {sim.step_count}, parameters as they were)"
+                    self.params_version += 1
+                except Exception as exc2:  # noqa: BLE001
+                    restored = f"; could not restore the last good state ({_one_line(exc2)}): press Reset"
+            self._report_error(f"step {failed_at} failed: {_one_line(exc)} - paused{restored}")
             self._want_snapshot = True
             return
         if self._pending_steps > 0:
             self._pending_steps -= 1
             self._want_snapshot = True
-        self._step_walls.append(time.perf_counter())
+        now = time.perf_counter()
+        self._step_walls.append(now)
+        if now - self._good_wall > 5.0:
+            self._save_good(sim)
         if self._recorder is not None and sim.step_count % self._record_every == 0:
             try:
                 self._recorder.capture()
@@ -330,6 +345,16 @@ class SimWorker:
             except Exception as exc:  # noqa: BLE001
                 self._recorder = None
                 self._report_error(f"recording failed: {_one_line(exc)}")
+
+    def _save_good(self, sim: Any) -> None:
+        checkpoint = getattr(sim, "checkpoint", None)
+        if checkpoint is None:
+            return
+        try:
+            self._good = checkpoint()
+        except Exception:  # noqa: BLE001 - no rollback point this time; stepping goes on
+            self._good = None
+        self._good_wall = time.perf_counter()
 
     def _finish_recording(self) -> None:
         rec, self._recorder = self._recorder, None
@@ -361,6 +386,7 @@ class SimWorker:
                 tracer_speeds=np.asarray(tracers.speeds, dtype=np.float32),
                 diagnostics=dict(sim.diagnostics()),
                 params={name: _safe(lambda n=name: getattr(sim, n)) for name in PARAMETERS},
+                params_version=self.params_version,
                 steps_per_second=self.steps_per_second() if self._playing else 0.0,
                 playing=self._playing,
                 recording=self._record_dir if self._recorder is not None else None,
@@ -379,12 +405,15 @@ class SimWorker:
         self._last_snapshot_wall = now
 
 
-def _scene_frame_rate(sim: Any) -> Optional[float]:
-    for name in ("frame_rate", "fps"):
-        value = getattr(sim, name, None)
-        if isinstance(value, (int, float)) and value > 0:
-            return float(value)
-    return None
+def _steps_per_frame(sim: Any) -> int:
+    """Steps between two recorded frames: the scene's own frame rate (`steps_per_frame`, else `fps`)."""
+    value = getattr(sim, "steps_per_frame", None)
+    if isinstance(value, int) and value > 0:
+        return value
+    fps = getattr(sim, "fps", None)
+    if isinstance(fps, (int, float)) and fps > 0:
+        return max(1, round(1.0 / (fps * sim.dt)))
+    return 1
 
 
 def _safe(fn: Callable[[], Any]) -> Any:
