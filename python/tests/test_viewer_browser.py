@@ -213,7 +213,7 @@ def test_poke_raises_kinetic_energy(page: Any, viewer: Viewer) -> None:
     dx = viewer.drawer.dx
     mass = viewer._info.get("density", 1000.0) * 4.0 / 3.0 * np.pi * (2 * dx) ** 3
     injected = 0.5 * mass * float(viewer.gui_poke_speed.value) ** 2
-    assert ke_poke > ke_ref + 0.05 * injected, (ke_start, ke_ref, ke_poke, injected)
+    assert ke_poke > ke_ref + 0.1 * injected, (ke_start, ke_ref, ke_poke, injected)
 
 
 def test_failed_load_shows_a_message_and_the_run_goes_on(page: Any, viewer: Viewer) -> None:
@@ -255,3 +255,24 @@ def test_two_tabs_watch_the_same_run(browser: Any, page: Any, viewer: Viewer) ->
         second.get_by_text(re.compile(rf"step {n0 + 1}\b")).first.wait_for()
     finally:
         second.close()
+
+
+def test_record_button_writes_the_next_frames(page: Any, viewer: Viewer) -> None:
+    frames = control(page, "Frames")
+    if not frames.is_visible():
+        page.get_by_text("Record", exact=True).first.click()  # unfold the (folded) Record folder
+    frames.fill("2")
+    frames.press("Enter")
+    formats = control(page, "Formats", inner="input, textarea")
+    formats.fill("npz")
+    formats.press("Enter")
+    wait_for(lambda: int(viewer.gui_rec_frames.value) == 2 and viewer.gui_rec_formats.value == "npz",
+             what="the record settings to reach the server")  # fmt: skip
+    before = set(viewer.out_dir.glob("view-*"))
+    click(page, "Record next N frames")
+    run_dir = wait_for(lambda: next(iter(set(viewer.out_dir.glob("view-*")) - before), None), what="a run folder")
+    click(page, "Play")
+    page.get_by_text("recording finished").first.wait_for()  # the message in the page
+    pause(page, viewer)
+    written = sorted(p.name for p in (run_dir / "npz").glob("frame_*.npz"))
+    assert written == ["frame_00000.npz", "frame_00001.npz"], written

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import socket
 import subprocess
 import sys
@@ -42,15 +43,12 @@ def test_busy_port_is_refused_with_one_line_message(busy_port: int, capsys: pyte
 
 
 def test_busy_port_refused_by_a_second_viewer_process(busy_port: int) -> None:
-    # the same through a fresh interpreter, as a user typing the command twice would see it
-    code = (
-        "import argparse, sys; from fiberflow import viewer; p = argparse.ArgumentParser(); "
-        f"viewer.add_arguments(p); sys.exit(viewer.main(p.parse_args(['--port', '{busy_port}'])))"
-    )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    # the real command line, as a user starting a second viewer on the same port would see it
+    proc = subprocess.run([sys.executable, "-m", "fiberflow", "view", "--port", str(busy_port)],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
     assert proc.returncode != 0
-    assert "already in use" in proc.stderr
-    assert "Traceback" not in proc.stderr
+    assert f"port {busy_port} on 127.0.0.1 is already in use" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
 def test_viewer_refuses_a_port_another_viewer_holds() -> None:
@@ -92,3 +90,41 @@ def test_invalid_port_is_rejected(capsys: pytest.CaptureFixture[str]) -> None:
 def test_only_loopback_hosts_count_as_local() -> None:
     assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.5") and not is_loopback("::")
+
+
+def _start_view(*argv: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-u", "-m", "fiberflow", "view", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+
+
+def test_view_prints_the_url_and_stops_cleanly_on_ctrl_c() -> None:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = _start_view("original-box", "--port", str(port), "--paused")
+    try:
+        line = proc.stdout.readline() if proc.stdout else ""
+        assert f"http://127.0.0.1:{port}/" in line, line
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "WARNING" not in err  # loopback: no warning
+
+
+def test_binding_beyond_loopback_warns_loudly() -> None:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = _start_view("original-box", "--host", "0.0.0.0", "--port", str(port), "--paused")
+    try:
+        line = proc.stdout.readline() if proc.stdout else ""  # the URL: the server is up
+        assert f":{port}/" in line, line
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "WARNING: binding 0.0.0.0" in err and "no password" in err, err

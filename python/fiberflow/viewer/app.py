@@ -13,7 +13,9 @@ notification.
 
 from __future__ import annotations
 
+import contextlib
 import datetime
+import io
 import math
 import os
 import socket
@@ -108,7 +110,11 @@ class Viewer:
         self._syncing = False  # set while the panel is updated from the simulation (not the user)
         self._stop = threading.Event()
 
-        self.server = viser.ViserServer(host=host, port=port, label="fiberflow", verbose=verbose)
+        banner = io.StringIO()
+        with contextlib.redirect_stdout(banner):  # viser prints its own URL box; `fiberflow view` prints one line
+            self.server = viser.ViserServer(host=host, port=port, label="fiberflow", verbose=verbose)
+        if verbose:
+            print(banner.getvalue(), end="")
         if self.server.get_port() != port:  # viser moves to the next free port; we refuse instead
             self.server.stop()
             raise PortInUseError(f"port {port} on {host} is already in use; pick another port with --port")
@@ -224,6 +230,15 @@ class Viewer:
             self.gui_poke_steps = gui.add_number("Poke steps", 10, min=1, max=1000, step=1,
                                                  hint="how many time steps one poke keeps pushing")  # fmt: skip
 
+        with gui.add_folder("Display", expand_by_default=False):
+            self.gui_show_particles = gui.add_checkbox("Fiber particles", True)
+            self.gui_show_tracers = gui.add_checkbox("Tracers", True)
+            self.gui_max_tracers = gui.add_number("Tracers drawn (max)", 10000, min=0, max=10_000_000, step=1000,
+                                                  hint="draw every k-th tracer above this many (saves the browser)")  # fmt: skip
+            self.gui_speed_max = gui.add_number("Speed scale max (m/s, 0 = auto)", 0.0, min=0.0, step=0.01)
+        for h in (self.gui_show_particles, self.gui_show_tracers, self.gui_max_tracers, self.gui_speed_max):
+            h.on_update(lambda e: self._update_display())
+
         with gui.add_folder("Velocity slice", expand_by_default=False):
             self.gui_slice_on = gui.add_checkbox("Show arrows", False)
             self.gui_slice_axis = gui.add_dropdown("Plane normal", ("x", "y", "z"), initial_value="y")
@@ -308,6 +323,14 @@ class Viewer:
             lambda f: None if f.exception() else self._message("info", f"recording {int(self.gui_rec_frames.value)} "
                                                                         f"frames ({', '.join(formats)}) into {out}")
         )  # fmt: skip
+
+    def _update_display(self) -> None:
+        self.drawer.show_particles = bool(self.gui_show_particles.value)
+        self.drawer.show_tracers = bool(self.gui_show_tracers.value)
+        self.drawer.max_tracers = max(int(self.gui_max_tracers.value), 0)
+        top = float(self.gui_speed_max.value)
+        self.drawer.fixed_speed_max = top if top > 0 else None
+        self.worker.refresh()
 
     def _update_slice(self) -> None:
         if not self.gui_slice_on.value:
@@ -508,7 +531,9 @@ class Viewer:
         self.gui_status.content = (f"{'playing' if snap.playing else 'paused'}: t = {snap.time:.4f} s · step {snap.step_count} · "
                                    f"{snap.steps_per_second:.0f} steps/s")  # fmt: skip
         lo, hi = self.drawer.speed_range
-        self.gui_legend.content = scene_mod.legend_html(lo, hi)
+        drawn, total = self.drawer.tracers_drawn
+        note = f"{drawn} of {total} drawn" if drawn != total else f"{total} tracers"
+        self.gui_legend.content = scene_mod.legend_html(lo, hi, note)
 
 
 def _fmt(v: Any) -> str:

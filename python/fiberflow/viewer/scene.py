@@ -53,12 +53,13 @@ def colormap(values: np.ndarray, vmin: float, vmax: float) -> np.ndarray:
     return (_VIRIDIS[lo] * (1.0 - frac) + _VIRIDIS[hi] * frac).round().astype(np.uint8)
 
 
-def legend_html(vmin: float, vmax: float) -> str:
+def legend_html(vmin: float, vmax: float, note: str = "") -> str:
     """A horizontal colour bar for the tracer speeds, as HTML for a GUI panel."""
+    note = f" <span style='opacity:0.7'>({note})</span>" if note else ""
     stops = ", ".join(f"rgb({r},{g},{b})" for r, g, b in _VIRIDIS.astype(int))
     return (
         '<div style="font-size:0.8em;padding:0 0.5em" id="fiberflow-legend">'
-        "tracer speed (m/s)"
+        f"tracer speed (m/s){note}"
         f'<div style="height:12px;border-radius:3px;background:linear-gradient(to right, {stops})"></div>'
         f'<div style="display:flex;justify-content:space-between"><span>{vmin:.3g}</span>'
         f"<span>{0.5 * (vmin + vmax):.3g}</span><span>{vmax:.3g}</span></div></div>"
@@ -134,6 +135,8 @@ class SceneDrawer:
         self.show_particles = True
         self.show_tracers = True
         self.fixed_speed_max: Optional[float] = None
+        self.max_tracers = 10000
+        self.tracers_drawn = (0, 0)  # (drawn, total)
         self.stirrer: Any = None  # transform controls the user drags to stir the fluid
 
     # ----------------------------------------------------------------------------------------------
@@ -270,7 +273,12 @@ class SceneDrawer:
             self._particle_count = -1
 
         tp, ts = snap.tracer_positions, snap.tracer_speeds
-        if self.show_tracers and len(tp):
+        total = len(tp)
+        if self.max_tracers and total > self.max_tracers:  # every k-th tracer: the same ones each frame
+            every = -(-total // self.max_tracers)
+            tp, ts = tp[::every], ts[::every]
+        self.tracers_drawn = (len(tp) if self.show_tracers else 0, total)
+        if self.show_tracers and len(tp) and self.max_tracers:
             vmax = self.fixed_speed_max or max(float(np.percentile(ts, 98)) if len(ts) else 0.0, 1e-6)
             # smooth the colour range so colours do not flicker frame to frame
             old = self.speed_range[1]

@@ -198,6 +198,14 @@ class SimWorker:
 
         self.call(do)
 
+    def refresh(self) -> None:
+        """Publish a snapshot now (e.g. after a display option changed while paused)."""
+
+        def do(sim: Any) -> None:
+            self._want_snapshot = True
+
+        self.call(do)
+
     def set_slice(self, points: Optional[np.ndarray]) -> None:
         pts = None if points is None else np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
 
