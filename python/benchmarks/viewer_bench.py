@@ -105,8 +105,10 @@ def main() -> int:
     chromium = os.environ.get("FIBERFLOW_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
     use_browser = not args.no_browser
     if use_browser and not os.path.exists(chromium):
-        print(f"viewer_bench: chromium not found at {chromium}; run setup_browser.sh or pass --no-browser",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"viewer_bench: chromium not found at {chromium}; run setup_browser.sh or pass --no-browser",
+            file=sys.stderr,
+        )
         return 2
     pw = browser = None
     if use_browser:
@@ -123,8 +125,11 @@ def main() -> int:
             rate, frames = viewer_rate(args.scene, args.seconds, args.render_hz, browser)
             viewed.append(rate)
             fps.append(frames)
-            print(f"round {r + 1}: bare {bare[-1]:.2f} steps/s, viewer {viewed[-1]:.2f} steps/s"
-                  + (f" (browser drawing {frames:.1f} frames/s)" if use_browser else ""), flush=True)  # fmt: skip
+            print(
+                f"round {r + 1}: bare {bare[-1]:.2f} steps/s, viewer {viewed[-1]:.2f} steps/s"
+                + (f" (browser drawing {frames:.1f} frames/s)" if use_browser else ""),
+                flush=True,
+            )
     finally:
         if browser is not None:
             browser.close()
@@ -132,8 +137,10 @@ def main() -> int:
             pw.stop()
     b, v = statistics.median(bare), statistics.median(viewed)
     where = "with a headless chromium tab attached (software WebGL)" if use_browser else "with no tab attached"
-    print(f"{args.scene}: bare {b:.2f} steps/s; viewer {where} {v:.2f} steps/s; "
-          f"viewer cost {100.0 * (1.0 - v / b):.1f}% (render {args.render_hz:g} Hz, {os.cpu_count()} CPUs)")
+    print(
+        f"{args.scene}: bare {b:.2f} steps/s; viewer {where} {v:.2f} steps/s; "
+        f"viewer cost {100.0 * (1.0 - v / b):.1f}% (render {args.render_hz:g} Hz, {os.cpu_count()} CPUs)"
+    )
     return 0
 
 

@@ -29,8 +29,10 @@ from fiberflow.viewer.app import Viewer  # noqa: E402
 
 CHROMIUM = os.environ.get("FIBERFLOW_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
 if not os.path.exists(CHROMIUM):
-    pytest.skip(f"Debian chromium not found at {CHROMIUM} (run python/fiberflow/viewer/setup_browser.sh)",
-                allow_module_level=True)  # fmt: skip
+    pytest.skip(
+        f"Debian chromium not found at {CHROMIUM} (run python/fiberflow/viewer/setup_browser.sh)",
+        allow_module_level=True,
+    )
 
 CHROMIUM_ARGS = [
     "--no-sandbox",
@@ -116,7 +118,9 @@ def fiber_pixels(rgb: np.ndarray) -> int:
 
 def control(page: Any, label: str, inner: str = "input") -> Any:
     """The page element (`inner`: a CSS selector) of the panel control in the row labelled `label`."""
-    row = page.locator(f'xpath=//label[normalize-space(.)="{label}"]/ancestor::div[contains(@class, "mantine-Flex-root")][1]')
+    row = page.locator(
+        f'xpath=//label[normalize-space(.)="{label}"]/ancestor::div[contains(@class, "mantine-Flex-root")][1]'
+    )
     return row.locator(inner).first
 
 
@@ -133,15 +137,19 @@ def pause(page: Any, viewer: Viewer) -> None:
 def test_scene_is_drawn_where_the_fibers_are(page: Any, viewer: Viewer) -> None:
     pause(page, viewer)
     background = np.array([255, 255, 255])
-    shown = wait_for(lambda: (lambda rgb: rgb if fiber_pixels(rgb) > 150 else None)(canvas_rgb(page)),
-                     what="fiber-coloured pixels on the canvas")  # fmt: skip
+    shown = wait_for(
+        lambda: (lambda rgb: rgb if fiber_pixels(rgb) > 150 else None)(canvas_rgb(page)),
+        what="fiber-coloured pixels on the canvas",
+    )
     assert np.abs(shown - background).sum(axis=-1).max() > 100  # not an empty background
     drawer = viewer.drawer
     try:
         for handle in (drawer._fibers, drawer._particles):
             handle.visible = False
-        hidden = wait_for(lambda: (lambda rgb: rgb if fiber_pixels(shown) - fiber_pixels(rgb) > 150 else None)(
-            canvas_rgb(page)), what="the fiber pixels to vanish with the fibers hidden")  # fmt: skip
+        hidden = wait_for(
+            lambda: (lambda rgb: rgb if fiber_pixels(shown) - fiber_pixels(rgb) > 150 else None)(canvas_rgb(page)),
+            what="the fiber pixels to vanish with the fibers hidden",
+        )
         changed = np.abs(shown - hidden).sum(axis=-1) > 60
         # the pixels that changed are the fibers' (the rest: their shaded sides, antialiased edges, and
         # what they hid): a good part of them fiber-coloured in the shown frame, none far from a fiber pixel
@@ -174,8 +182,10 @@ def test_coupling_slider_changes_the_running_simulation(page: Any, viewer: Viewe
     thumb.focus()
     up = slider.value + slider.step <= slider.max
     thumb.press("ArrowRight" if up else "ArrowLeft")
-    changed = wait_for(lambda: (lambda c: c if c != before else None)(on_sim(viewer, lambda s: s.coupling_coefficient)),
-                       what="the coupling coefficient to change")  # fmt: skip
+    changed = wait_for(
+        lambda: (lambda c: c if c != before else None)(on_sim(viewer, lambda s: s.coupling_coefficient)),
+        what="the coupling coefficient to change",
+    )
     # the slider shows log10 of the coefficient: one notch multiplies it by 10^step
     assert changed == pytest.approx(10.0**slider.value, rel=1e-5)
     assert (changed > before) == up
@@ -266,8 +276,10 @@ def test_record_button_writes_the_next_frames(page: Any, viewer: Viewer) -> None
     formats = control(page, "Formats", inner="input, textarea")
     formats.fill("npz")
     formats.press("Enter")
-    wait_for(lambda: int(viewer.gui_rec_frames.value) == 2 and viewer.gui_rec_formats.value == "npz",
-             what="the record settings to reach the server")  # fmt: skip
+    wait_for(
+        lambda: int(viewer.gui_rec_frames.value) == 2 and viewer.gui_rec_formats.value == "npz",
+        what="the record settings to reach the server",
+    )
     before = set(viewer.out_dir.glob("view-*"))
     click(page, "Record next N frames")
     run_dir = wait_for(lambda: next(iter(set(viewer.out_dir.glob("view-*")) - before), None), what="a run folder")

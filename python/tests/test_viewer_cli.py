@@ -44,8 +44,12 @@ def test_busy_port_is_refused_with_one_line_message(busy_port: int, capsys: pyte
 
 def test_busy_port_refused_by_a_second_viewer_process(busy_port: int) -> None:
     # the real command line, as a user starting a second viewer on the same port would see it
-    proc = subprocess.run([sys.executable, "-m", "fiberflow", "view", "--port", str(busy_port)],
-                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "fiberflow", "view", "--port", str(busy_port)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode != 0
     assert f"port {busy_port} on 127.0.0.1 is already in use" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
@@ -93,8 +97,12 @@ def test_only_loopback_hosts_count_as_local() -> None:
 
 
 def _start_view(*argv: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-u", "-m", "fiberflow", "view", *argv], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    return subprocess.Popen(
+        [sys.executable, "-u", "-m", "fiberflow", "view", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def test_view_prints_the_url_and_stops_cleanly_on_ctrl_c() -> None:

@@ -7,6 +7,7 @@ The CLI registers the subcommand with `add_arguments(parser)` and runs it with `
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from typing import Any
 
@@ -18,15 +19,25 @@ __all__ = ["add_arguments", "main", "DEFAULT_SCENE", "DEFAULT_PORT"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of `fiberflow view`."""
-    parser.add_argument("scene", nargs="?", default=DEFAULT_SCENE,
-                        help=f"gallery name or path to a .toml scene (default: {DEFAULT_SCENE})")  # fmt: skip
-    parser.add_argument("--host", default="127.0.0.1",
-                        help="address to bind (default 127.0.0.1: this machine only; 0.0.0.0 exposes the viewer "
-                             "to the network)")  # fmt: skip
+    parser.add_argument(
+        "scene",
+        nargs="?",
+        default=DEFAULT_SCENE,
+        help=f"gallery name or path to a .toml scene (default: {DEFAULT_SCENE})",
+    )
+    parser.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to bind (default 127.0.0.1: this machine only; 0.0.0.0 exposes the viewer to the network)",
+    )
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port to bind (default {DEFAULT_PORT})")
     parser.add_argument("--paused", action="store_true", help="start paused (press Play in the page)")
-    parser.add_argument("--render-hz", type=float, default=20.0,
-                        help="how often the scene in the page is redrawn, per second (default 20)")  # fmt: skip
+    parser.add_argument(
+        "--render-hz",
+        type=float,
+        default=20.0,
+        help="how often the scene in the page is redrawn, per second (default 20)",
+    )
     parser.add_argument("--out", default="runs", help="where the Record button writes (default runs/)")
 
 
@@ -39,11 +50,10 @@ def main(args: argparse.Namespace) -> int:
     if args.render_hz <= 0:
         print(f"{prog}: --render-hz must be > 0, got {args.render_hz}", file=sys.stderr)
         return 2
-    try:
-        import viser  # noqa: F401
-    except ImportError:
-        print(f"{prog}: the viewer needs viser: pip install -r python/fiberflow/viewer/requirements.txt",
-              file=sys.stderr)  # fmt: skip
+    if importlib.util.find_spec("viser") is None:
+        print(
+            f"{prog}: the viewer needs viser: pip install -r python/fiberflow/viewer/requirements.txt", file=sys.stderr
+        )
         return 2
     import fiberflow
 
@@ -63,11 +73,21 @@ def main(args: argparse.Namespace) -> int:
         print(f"{prog}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
         return 2
     if not is_loopback(args.host):
-        print(f"{prog}: WARNING: binding {args.host}, beyond this machine: anyone who can reach port {args.port} "
-              "can watch and control this simulation (there is no password)", file=sys.stderr)  # fmt: skip
+        print(
+            f"{prog}: WARNING: binding {args.host}, beyond this machine: anyone who can reach port {args.port} "
+            "can watch and control this simulation (there is no password)",
+            file=sys.stderr,
+        )
     try:
-        viewer = Viewer(sim, scene_name=args.scene, host=args.host, port=args.port, playing=not args.paused,
-                        render_hz=args.render_hz, out_dir=args.out)  # fmt: skip
+        viewer = Viewer(
+            sim,
+            scene_name=args.scene,
+            host=args.host,
+            port=args.port,
+            playing=not args.paused,
+            render_hz=args.render_hz,
+            out_dir=args.out,
+        )
     except PortInUseError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 1

@@ -121,8 +121,9 @@ class Viewer:
         self.port = port
         self.server.scene.set_up_direction("+z")
         self.drawer = scene_mod.SceneDrawer(self.server)
-        self.worker = SimWorker(sim, scene_name=scene_name, playing=playing, snapshot_hz=render_hz,
-                                on_message=self._message)  # fmt: skip
+        self.worker = SimWorker(
+            sim, scene_name=scene_name, playing=playing, snapshot_hz=render_hz, on_message=self._message
+        )
         self._info: dict[str, Any] = {}
         self._build_gui(scene_name)
         self._bind_scene_events()
@@ -168,8 +169,9 @@ class Viewer:
             self.gui_messages.content = content
             targets = [client] if client is not None else list(self.server.get_clients().values())
             for c in targets:
-                c.add_notification("fiberflow: " + level, text, color="red" if level == "error" else "blue",
-                                   auto_close_seconds=8.0)  # fmt: skip
+                c.add_notification(
+                    "fiberflow: " + level, text, color="red" if level == "error" else "blue", auto_close_seconds=8.0
+                )
         except Exception:  # noqa: BLE001 - a client that just left is not an error
             pass
 
@@ -203,13 +205,22 @@ class Viewer:
         self.sliders: dict[str, Any] = {}
         with gui.add_folder("Parameters"):
             self.sliders["coupling_coefficient"] = gui.add_slider(
-                "log10 coupling (kg/s)", min=-8.0, max=0.0, step=0.05, initial_value=-5.0,
+                "log10 coupling (kg/s)",
+                min=-8.0,
+                max=0.0,
+                step=0.05,
+                initial_value=-5.0,
                 hint="drag coefficient between fibers and fluid, 10^value kg/s",
             )
-            self.sliders["inflow_speed"] = gui.add_slider("Inflow speed (m/s)", min=0.0, max=1.0, step=0.01,
-                                                          initial_value=0.0)  # fmt: skip
+            self.sliders["inflow_speed"] = gui.add_slider(
+                "Inflow speed (m/s)", min=0.0, max=1.0, step=0.01, initial_value=0.0
+            )
             self.sliders["fiber_stiffness"] = gui.add_slider(
-                "log10 fiber stiffness", min=-12.0, max=0.0, step=0.05, initial_value=-8.0,
+                "log10 fiber stiffness",
+                min=-12.0,
+                max=0.0,
+                step=0.05,
+                initial_value=-8.0,
                 hint="bending stiffness of the fibers, 10^value in the scene's units",
             )
             self.sliders["viscosity"] = gui.add_slider(
@@ -218,8 +229,8 @@ class Viewer:
             self.sliders["pressure_tolerance"] = gui.add_slider(
                 "log10 pressure tol.", min=-10.0, max=-1.0, step=0.5, initial_value=-6.0
             )
-            self.gui_solver = gui.add_dropdown("Pressure solver", ("mgpcg", "pcg", "relaxation"))
-            self.gui_tracers = gui.add_number("Tracer count", 0, min=0, max=1_000_000, step=1)
+            self.gui_solver: Any = gui.add_dropdown("Pressure solver", ("mgpcg", "pcg", "relaxation"))
+            self.gui_tracers: Any = gui.add_number("Tracer count", 0, min=0, max=10_000_000, step=1)
         for name, handle in self.sliders.items():
             handle.on_update(self._param_callback(name, handle))
         self.gui_solver.on_update(self._param_callback("pressure_solver", self.gui_solver))
@@ -227,14 +238,21 @@ class Viewer:
 
         with gui.add_folder("Poke"):
             self.gui_poke_speed = gui.add_slider("Poke speed (m/s)", min=0.0, max=2.0, step=0.01, initial_value=0.3)
-            self.gui_poke_steps = gui.add_number("Poke steps", 10, min=1, max=1000, step=1,
-                                                 hint="how many time steps one poke keeps pushing")  # fmt: skip
+            self.gui_poke_steps = gui.add_number(
+                "Poke steps", 10, min=1, max=1000, step=1, hint="how many time steps one poke keeps pushing"
+            )
 
         with gui.add_folder("Display", expand_by_default=False):
             self.gui_show_particles = gui.add_checkbox("Fiber particles", True)
             self.gui_show_tracers = gui.add_checkbox("Tracers", True)
-            self.gui_max_tracers = gui.add_number("Tracers drawn (max)", 10000, min=0, max=10_000_000, step=1000,
-                                                  hint="draw every k-th tracer above this many (saves the browser)")  # fmt: skip
+            self.gui_max_tracers = gui.add_number(
+                "Tracers drawn (max)",
+                10000,
+                min=0,
+                max=10_000_000,
+                step=1000,
+                hint="draw every k-th tracer above this many (saves the browser)",
+            )
             self.gui_speed_max = gui.add_number("Speed scale max (m/s, 0 = auto)", 0.0, min=0.0, step=0.01)
         for h in (self.gui_show_particles, self.gui_show_tracers, self.gui_max_tracers, self.gui_speed_max):
             h.on_update(lambda e: self._update_display())
@@ -243,8 +261,8 @@ class Viewer:
             self.gui_slice_on = gui.add_checkbox("Show arrows", False)
             self.gui_slice_axis = gui.add_dropdown("Plane normal", ("x", "y", "z"), initial_value="y")
             self.gui_slice_pos = gui.add_slider("Plane position", min=0.0, max=1.0, step=0.01, initial_value=0.5)
-        for h in (self.gui_slice_on, self.gui_slice_axis, self.gui_slice_pos):
-            h.on_update(lambda e: self._update_slice())
+        for control in (self.gui_slice_on, self.gui_slice_axis, self.gui_slice_pos):
+            control.on_update(lambda e: self._update_slice())
 
         with gui.add_folder("Record", expand_by_default=False):
             self.gui_rec_frames = gui.add_number("Frames", 24, min=1, max=100000, step=1)
@@ -279,8 +297,12 @@ class Viewer:
                         self._sync_params(snap_params)
                     if client is not None:
                         try:
-                            client.add_notification("fiberflow: refused", str(f.exception()).splitlines()[0],
-                                                    color="red", auto_close_seconds=8.0)  # fmt: skip
+                            client.add_notification(
+                                "fiberflow: refused",
+                                str(f.exception()).splitlines()[0],
+                                color="red",
+                                auto_close_seconds=8.0,
+                            )
                         except Exception:  # noqa: BLE001
                             pass
 
@@ -320,9 +342,14 @@ class Viewer:
         out = self.out_dir / f"view-{_slug(self.worker.scene_name)}-{stamp}"
         fut = self.worker.record(int(self.gui_rec_frames.value), str(out), formats)
         fut.add_done_callback(
-            lambda f: None if f.exception() else self._message("info", f"recording {int(self.gui_rec_frames.value)} "
-                                                                        f"frames ({', '.join(formats)}) into {out}")
-        )  # fmt: skip
+            lambda f: (
+                None
+                if f.exception()
+                else self._message(
+                    "info", f"recording {int(self.gui_rec_frames.value)} frames ({', '.join(formats)}) into {out}"
+                )
+            )
+        )
 
     def _update_display(self) -> None:
         self.drawer.show_particles = bool(self.gui_show_particles.value)
@@ -506,7 +533,9 @@ class Viewer:
                     self._update_stats(snap)
                     last_stats = t0
             except Exception as exc:  # noqa: BLE001 - drawing trouble is shown, the run goes on
-                self._message("error", f"drawing failed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}")
+                self._message(
+                    "error", f"drawing failed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                )
                 time.sleep(1.0)
             last = snap
             spent = time.perf_counter() - t0
@@ -528,8 +557,10 @@ class Viewer:
             f"- kinetic energy: `{_fmt(d.get('kinetic_energy'))}` J, CFL `{_fmt(d.get('cfl'))}`",
         ]
         self.gui_stats.content = "\n".join(lines)
-        self.gui_status.content = (f"{'playing' if snap.playing else 'paused'}: t = {snap.time:.4f} s · step {snap.step_count} · "
-                                   f"{snap.steps_per_second:.0f} steps/s")  # fmt: skip
+        self.gui_status.content = (
+            f"{'playing' if snap.playing else 'paused'}: t = {snap.time:.4f} s · step {snap.step_count} · "
+            f"{snap.steps_per_second:.0f} steps/s"
+        )
         lo, hi = self.drawer.speed_range
         drawn, total = self.drawer.tracers_drawn
         note = f"{drawn} of {total} drawn" if drawn != total else f"{total} tracers"

@@ -68,7 +68,9 @@ def legend_html(vmin: float, vmax: float, note: str = "") -> str:
 
 def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The 12 edges of an axis-aligned box as (12, 2, 3) segments."""
-    corners = np.array([[hi[0] if i & 1 else lo[0], hi[1] if i & 2 else lo[1], hi[2] if i & 4 else lo[2]] for i in range(8)])
+    corners = np.array(
+        [[hi[0] if i & 1 else lo[0], hi[1] if i & 2 else lo[1], hi[2] if i & 4 else lo[2]] for i in range(8)]
+    )
     pairs = [(a, a | bit) for a in range(8) for bit in (1, 2, 4) if not a & bit]
     return np.array([[corners[a], corners[b]] for a, b in pairs], dtype=np.float32)
 
@@ -89,17 +91,48 @@ def fiber_segments(positions: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 def _icosphere(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """A unit icosphere (vertices (v, 3) float32, faces (f, 3) uint32)."""
     t = (1.0 + 5**0.5) / 2.0
-    v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t],
-         [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]  # fmt: skip
-    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
-         [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11],
-         [6, 2, 10], [8, 6, 7], [9, 8, 1]]  # fmt: skip
+    v = [
+        [-1, t, 0],
+        [1, t, 0],
+        [-1, -t, 0],
+        [1, -t, 0],
+        [0, -1, t],
+        [0, 1, t],
+        [0, -1, -t],
+        [0, 1, -t],
+        [t, 0, -1],
+        [t, 0, 1],
+        [-t, 0, -1],
+        [-t, 0, 1],
+    ]
+    f = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ]
     verts = [np.array(p, dtype=np.float64) / np.linalg.norm(p) for p in v]
     faces = f
     for _ in range(subdivisions):
         cache: dict[tuple[int, int], int] = {}
 
-        def mid(a: int, b: int) -> int:
+        def mid(a: int, b: int, cache: dict[tuple[int, int], int] = cache) -> int:
             key = (min(a, b), max(a, b))
             if key not in cache:
                 m = verts[a] + verts[b]
@@ -160,14 +193,30 @@ class SceneDrawer:
         )
         # the stirrer: a gizmo the user drags through the water; moving it pushes the fluid along
         self.stirrer = scene.add_transform_controls(
-            "/stirrer", scale=0.25 * extent, position=tuple(center), disable_rotations=True, depth_test=False,
-            translation_limits=tuple((float(a), float(b)) for a, b in zip(self.lo, self.hi)),  # type: ignore[arg-type]
+            "/stirrer",
+            scale=0.25 * extent,
+            position=tuple(center),
+            disable_rotations=True,
+            depth_test=False,
+            translation_limits=tuple((float(a), float(b)) for a, b in zip(self.lo, self.hi, strict=True)),  # type: ignore[arg-type]
         )
         self._static.append(self.stirrer)
-        self._static.append(scene.add_icosphere("/stirrer/ball", radius=2.0 * self.dx, color=(40, 160, 255),
-                                                opacity=0.5, cast_shadow=False))  # fmt: skip
-        self._static.append(scene.add_grid("/domain/floor", width=size[0], height=size[1], position=(center[0], center[1], self.lo[2]),
-                                           cell_size=self.dx * 4, section_size=self.dx * 16, plane="xy"))  # fmt: skip
+        self._static.append(
+            scene.add_icosphere(
+                "/stirrer/ball", radius=2.0 * self.dx, color=(40, 160, 255), opacity=0.5, cast_shadow=False
+            )
+        )
+        self._static.append(
+            scene.add_grid(
+                "/domain/floor",
+                width=size[0],
+                height=size[1],
+                position=(center[0], center[1], self.lo[2]),
+                cell_size=self.dx * 4,
+                section_size=self.dx * 16,
+                plane="xy",
+            )
+        )
 
         for face in FACES:
             bc = (info.get("boundaries") or {}).get(face) or {}
@@ -181,13 +230,21 @@ class SceneDrawer:
             pos = center.copy()
             pos[axis] = at
             self._static.append(
-                scene.add_box(f"/domain/faces/{face}", color=FACE_COLORS[kind], dimensions=tuple(dims),
-                              position=tuple(pos), opacity=0.18, side="double", cast_shadow=False,
-                              receive_shadow=False)  # fmt: skip
+                scene.add_box(
+                    f"/domain/faces/{face}",
+                    color=FACE_COLORS[kind],
+                    dimensions=tuple(dims),
+                    position=tuple(pos),
+                    opacity=0.18,
+                    side="double",
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
             )
             self._static.append(
-                scene.add_label(f"/domain/faces/{face}/label", kind.replace("_", " "), position=tuple(pos),
-                                font_screen_scale=0.8)  # fmt: skip
+                scene.add_label(
+                    f"/domain/faces/{face}/label", kind.replace("_", " "), position=tuple(pos), font_screen_scale=0.8
+                )
             )
 
         for i, ob in enumerate(info.get("obstacles") or []):
@@ -195,13 +252,21 @@ class SceneDrawer:
             if kind == "box":
                 lo, hi = np.asarray(ob["min"], float), np.asarray(ob["max"], float)
                 self._static.append(
-                    scene.add_box(f"/obstacles/{i}", color=OBSTACLE_COLOR, dimensions=tuple(hi - lo),
-                                  position=tuple(0.5 * (lo + hi)))  # fmt: skip
+                    scene.add_box(
+                        f"/obstacles/{i}",
+                        color=OBSTACLE_COLOR,
+                        dimensions=tuple(hi - lo),
+                        position=tuple(0.5 * (lo + hi)),
+                    )
                 )
             elif kind == "sphere":
                 self._static.append(
-                    scene.add_icosphere(f"/obstacles/{i}", radius=float(ob["radius"]), color=OBSTACLE_COLOR,
-                                        position=tuple(np.asarray(ob["center"], float)))  # fmt: skip
+                    scene.add_icosphere(
+                        f"/obstacles/{i}",
+                        radius=float(ob["radius"]),
+                        color=OBSTACLE_COLOR,
+                        position=tuple(np.asarray(ob["center"], float)),
+                    )
                 )
 
         for i, src in enumerate(info.get("sources") or []):
@@ -212,12 +277,20 @@ class SceneDrawer:
             color = FACE_COLORS["inflow"] if rate >= 0 else FACE_COLORS["outflow"]
             radius = float(src.get("radius", 2 * self.dx))
             self._static.append(
-                scene.add_icosphere(f"/sources/{i}", radius=radius, color=color, opacity=0.35,
-                                    position=tuple(np.asarray(center_s, float)))  # fmt: skip
+                scene.add_icosphere(
+                    f"/sources/{i}",
+                    radius=radius,
+                    color=color,
+                    opacity=0.35,
+                    position=tuple(np.asarray(center_s, float)),
+                )
             )
             self._static.append(
-                scene.add_label(f"/sources/{i}/label", "source" if rate >= 0 else "sink",
-                                position=tuple(np.asarray(center_s, float)))  # fmt: skip
+                scene.add_label(
+                    f"/sources/{i}/label",
+                    "source" if rate >= 0 else "sink",
+                    position=tuple(np.asarray(center_s, float)),
+                )
             )
 
         cam = self.server.initial_camera
@@ -244,8 +317,9 @@ class SceneDrawer:
         segs = fiber_segments(snap.fiber_positions, snap.fiber_offsets)
         if len(segs):
             if self._fibers is None:
-                self._fibers = scene.add_line_segments("/fibers/lines", segs, FIBER_COLOR, thickness=5.0,
-                                                       thickness_units="screen")  # fmt: skip
+                self._fibers = scene.add_line_segments(
+                    "/fibers/lines", segs, FIBER_COLOR, thickness=5.0, thickness_units="screen"
+                )
             else:
                 self._fibers.points = segs  # one colour for all (per-vertex colours render grey in viser 1.1)
         elif self._fibers is not None:
@@ -259,11 +333,17 @@ class SceneDrawer:
                     self._particles.remove()
                 verts, faces = self._sphere
                 self._particles = scene.add_batched_meshes_simple(
-                    "/fibers/particles", verts * (0.4 * self.dx), faces,
+                    "/fibers/particles",
+                    verts * (0.4 * self.dx),
+                    faces,
                     batched_wxyzs=np.tile(np.array([1.0, 0.0, 0.0, 0.0], np.float32), (len(pos), 1)),
-                    batched_positions=pos, batched_colors=PARTICLE_COLOR, lod="off", cast_shadow=False, material="toon3",
+                    batched_positions=pos,
+                    batched_colors=PARTICLE_COLOR,
+                    lod="off",
+                    cast_shadow=False,
+                    material="toon3",
                     receive_shadow=False,
-                )  # fmt: skip
+                )
                 self._particle_count = len(pos)
             else:
                 self._particles.batched_positions = pos
@@ -286,8 +366,9 @@ class SceneDrawer:
             self.speed_range = (0.0, vmax)
             colors = colormap(ts, 0.0, vmax)
             if self._tracers is None:
-                self._tracers = scene.add_point_cloud("/tracers", tp, colors, point_size=0.12 * self.dx,
-                                                      point_shape="circle", precision="float32")  # fmt: skip
+                self._tracers = scene.add_point_cloud(
+                    "/tracers", tp, colors, point_size=0.12 * self.dx, point_shape="circle", precision="float32"
+                )
             else:
                 self._tracers.points = tp
                 self._tracers.colors = colors
@@ -304,8 +385,14 @@ class SceneDrawer:
             arrows = np.stack([snap.slice_points, tips], axis=1).astype(np.float32)
             colors = colormap(speed, 0.0, ref)
             if self._arrows is None:
-                self._arrows = scene.add_arrows("/slice/arrows", arrows, colors, shaft_radius=0.03 * spacing,
-                                                head_radius=0.09 * spacing, head_length=0.25 * spacing)  # fmt: skip
+                self._arrows = scene.add_arrows(
+                    "/slice/arrows",
+                    arrows,
+                    colors,
+                    shaft_radius=0.03 * spacing,
+                    head_radius=0.09 * spacing,
+                    head_length=0.25 * spacing,
+                )
             else:
                 self._arrows.points = arrows
                 self._arrows.colors = colors

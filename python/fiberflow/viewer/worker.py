@@ -393,7 +393,7 @@ class SimWorker:
                 tracer_positions=np.asarray(tracers.positions, dtype=np.float32),
                 tracer_speeds=np.asarray(tracers.speeds, dtype=np.float32),
                 diagnostics=dict(sim.diagnostics()),
-                params={name: _safe(lambda n=name: getattr(sim, n)) for name in PARAMETERS},
+                params={name: _getattr_or_none(sim, name) for name in PARAMETERS},
                 params_version=self.params_version,
                 steps_per_second=self.steps_per_second() if self._playing else 0.0,
                 playing=self._playing,
@@ -422,6 +422,13 @@ def _steps_per_frame(sim: Any) -> int:
     if isinstance(fps, (int, float)) and fps > 0:
         return max(1, round(1.0 / (fps * sim.dt)))
     return 1
+
+
+def _getattr_or_none(obj: Any, name: str) -> Any:
+    try:
+        return getattr(obj, name)
+    except Exception:  # noqa: BLE001
+        return None
 
 
 def _safe(fn: Callable[[], Any]) -> Any:
