@@ -291,30 +291,18 @@ class Viewer:
             client = event.client
 
             def done(f: Any) -> None:
-                if f.exception() is not None:  # refused: show the value the simulation kept
-                    snap_params = self._current_params()
-                    if snap_params is not None:
-                        self._sync_params(snap_params)
-                    if client is not None:
-                        try:
-                            client.add_notification(
-                                "fiberflow: refused",
-                                str(f.exception()).splitlines()[0],
-                                color="red",
-                                auto_close_seconds=8.0,
-                            )
-                        except Exception:  # noqa: BLE001
-                            pass
+                # runs on the worker thread: never wait on the worker here. The panel is put back to
+                # the simulation's value by the render loop (the worker bumped `params_version`).
+                if f.exception() is not None and client is not None:
+                    try:
+                        text = str(f.exception()).splitlines()[0]
+                        client.add_notification("fiberflow: refused", text, color="red", auto_close_seconds=8.0)
+                    except Exception:  # noqa: BLE001 - the tab may have gone
+                        pass
 
             fut.add_done_callback(done)
 
         return cb
-
-    def _current_params(self) -> Optional[dict[str, Any]]:
-        try:
-            return self.worker.call(lambda sim: {n: getattr(sim, n) for n in PARAMETERS}).result(10.0)
-        except Exception:  # noqa: BLE001
-            return None
 
     def _on_scene_pick(self, event: Any) -> None:
         if self._syncing:
@@ -493,8 +481,8 @@ class Viewer:
                         slider.min, slider.max = float(decade + below), float(decade + above)
                     exponent = round(math.log10(value) / slider.step) * slider.step
                     slider.value = float(np.clip(exponent, slider.min, slider.max))
-                else:
-                    slider.disabled = not isinstance(value, (int, float))
+                else:  # zero (e.g. no bending stiffness) has no logarithm: shown disabled
+                    slider.disabled = True
             solver = params.get("pressure_solver")
             if isinstance(solver, str) and solver in self.gui_solver.options:
                 self.gui_solver.value = solver

@@ -163,8 +163,12 @@ class SimWorker:
 
         def do(sim: Any) -> Any:
             self._save_good(sim)  # a blow-up caused by this value rolls back to here
-            setattr(sim, name, value)
             self._want_snapshot = True
+            try:
+                setattr(sim, name, value)
+            except Exception:
+                self.params_version += 1  # the panel shows the value the simulation kept
+                raise
             return getattr(sim, name)
 
         return self._checked(do, f"{name} = {value!r}")
