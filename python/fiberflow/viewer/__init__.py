@@ -91,10 +91,16 @@ def main(args: argparse.Namespace) -> int:
     except PortInUseError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 1
-    viewer.start()
-    print(f"fiberflow viewer for '{args.scene}' at {viewer.url}  (Ctrl-C to stop)", flush=True)
-    try:
+    try:  # Ctrl-C is how one stops the viewer: a clean exit (0) wherever it lands
+        viewer.start()
+        print(f"fiberflow viewer for '{args.scene}' at {viewer.url}  (Ctrl-C to stop)", flush=True)
         viewer.wait()
+    except KeyboardInterrupt:
+        pass
     finally:
-        viewer.stop()
+        try:
+            viewer.stop()
+        except KeyboardInterrupt:  # a second Ctrl-C while stopping: stop anyway, the threads are daemons
+            pass
+    print(f"{prog}: stopped", file=sys.stderr)
     return 0

@@ -127,6 +127,9 @@ class SimWorker:
     def call(self, fn: Callable[[Any], Any]) -> "concurrent.futures.Future[Any]":
         """Run `fn(sim)` on the worker thread between two steps; the Future holds its result."""
         fut: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        if self._stop.is_set() and not self._thread.is_alive():
+            fut.set_exception(RuntimeError("the simulation worker has stopped"))
+            return fut
         self._commands.put((fn, fut))
         return fut
 
@@ -303,6 +306,20 @@ class SimWorker:
                     fut.set_exception(exc)
 
     def _run(self) -> None:
+        try:
+            self._loop()
+        finally:  # commands nobody will run: fail them instead of leaving their callers waiting
+            while True:
+                try:
+                    _, fut = self._commands.get_nowait()
+                except queue.Empty:
+                    break
+                if fut.set_running_or_notify_cancel():
+                    fut.set_exception(RuntimeError("the simulation worker has stopped"))
+            with self._snapshot_cond:
+                self._snapshot_cond.notify_all()
+
+    def _loop(self) -> None:
         while not self._stop.is_set():
             stepping = self._playing or self._pending_steps > 0
             self._drain_commands(block=not stepping and not self._want_snapshot)
