@@ -3,8 +3,8 @@ bare, against the same scene running in the viewer with a headless browser attac
 
     python python/benchmarks/viewer_bench.py [--scene hair-in-current] [--seconds 15] [--rounds 2]
 
-Bare and viewer runs alternate (`--rounds` times each) so that a change in the machine's load hits
-both; the figures are the medians. Prints figures, passes or fails nothing. Needs Debian's chromium
+Bare and viewer chunks of `--seconds` alternate (`--rounds` pairs) so that a change in the machine's
+load hits both; the figures are the medians. Prints figures, passes or fails nothing. Needs Debian's chromium
 (python/fiberflow/viewer/setup_browser.sh) for the browser; `--no-browser` measures the viewer alone.
 """
 
@@ -35,69 +35,88 @@ CHROMIUM_ARGS = [
 ]
 
 
-def bare_rate(scene: str, seconds: float) -> float:
-    """Steps per second of the scene stepped one step at a time, nothing else running."""
-    sim = fiberflow.load(scene)
-    sim.step(1)  # warm-up (first-step allocations)
-    n0, t0 = sim.step_count, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        sim.step(1)
-    return (sim.step_count - n0) / (time.perf_counter() - t0)
+def measure(
+    scene: str, seconds: float, rounds: int, render_hz: float, browser: Any
+) -> list[tuple[float, float, float]]:
+    """`rounds` pairs of (bare steps/s, viewer steps/s, browser frames/s), alternating chunks of `seconds`.
 
-
-def viewer_rate(scene: str, seconds: float, render_hz: float, browser: Any) -> tuple[float, float]:
-    """Steps per second while the viewer runs (and a browser tab draws it); also frames drawn per second."""
+    Bare: a simulation stepped one step at a time in this thread, the viewer paused and the browser
+    tab on about:blank. Viewer: the viewer's own simulation playing, the tab showing it. Both
+    simulations start from the scene's initial state and take turns, so they cover similar stretches
+    of simulated time and see the same machine load.
+    """
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
+    bare_sim = fiberflow.load(scene)
+    bare_sim.step(1)  # warm-up (first-step allocations), as below for the viewer's simulation
     viewer = Viewer(fiberflow.load(scene), scene_name=scene, port=port, playing=False, render_hz=render_hz)
     viewer.start()
-    page = None
+    viewer.worker.call(lambda sim: sim.step(1)).result(300)
+    page = browser.new_page(viewport={"width": 1280, "height": 800}) if browser is not None else None
+    if page is not None:
+        page.set_default_timeout(300_000)
+    out: list[tuple[float, float, float]] = []
     try:
-        if browser is not None:
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
-            page.set_default_timeout(180_000)
-            page.goto(viewer.url)
-            page.get_by_text("simulated time").first.wait_for()
-        viewer.worker.play()
-        viewer.worker.call(lambda sim: sim.step(1)).result(120)  # warm-up, as for the bare run
-        n0 = viewer.worker.call(lambda sim: sim.step_count).result(120)
-        frames0 = page.evaluate("() => performance.now()") if page is not None else 0.0
-        raf = _count_frames_start(page)
-        t0 = time.perf_counter()
-        time.sleep(seconds)
-        n1 = viewer.worker.call(lambda sim: sim.step_count).result(120)
-        elapsed = time.perf_counter() - t0
-        fps = _count_frames_stop(page, raf, frames0)
-        return (n1 - n0) / elapsed, fps
+        for _ in range(rounds):
+            if page is not None:
+                page.goto("about:blank")
+            n0, t0 = bare_sim.step_count, time.perf_counter()
+            while time.perf_counter() - t0 < seconds:
+                bare_sim.step(1)
+            bare = (bare_sim.step_count - n0) / (time.perf_counter() - t0)
+
+            frames = 0.0
+            if page is not None:
+                page.goto(viewer.url)
+                page.get_by_text("simulated time").first.wait_for()
+            viewer.worker.play()
+            time.sleep(1.0)  # let the first frames reach the tab
+            n0 = viewer.worker.call(lambda sim: sim.step_count).result(300)
+            started = _count_frames_start(page)
+            t0 = time.perf_counter()
+            time.sleep(seconds)
+            n1 = viewer.worker.call(lambda sim: sim.step_count).result(300)
+            elapsed = time.perf_counter() - t0
+            frames = _count_frames_stop(page, started)
+            viewer.worker.pause()
+            viewer.worker.call(lambda sim: None).result(300)
+            out.append((bare, (n1 - n0) / elapsed, frames))
+            print(
+                f"round {len(out)}: bare {bare:.2f} steps/s, viewer {out[-1][1]:.2f} steps/s"
+                + (f" (tab drawing {frames:.1f} frames/s)" if page is not None else ""),
+                flush=True,
+            )
     finally:
         if page is not None:
             page.close()
         viewer.stop()
+    return out
 
 
 def _count_frames_start(page: Any) -> bool:
+    """Count the tab's animation frames (what it manages to draw) from now on."""
     if page is None:
         return False
     page.evaluate(
-        "() => { window.__ffFrames = 0; const f = () => { window.__ffFrames++; requestAnimationFrame(f); };"
-        " requestAnimationFrame(f); }"
+        "() => { window.__ffFrames = 0; window.__ffT0 = performance.now();"
+        " const f = () => { window.__ffFrames++; requestAnimationFrame(f); }; requestAnimationFrame(f); }"
     )
     return True
 
 
-def _count_frames_stop(page: Any, started: bool, t0_ms: float) -> float:
+def _count_frames_stop(page: Any, started: bool) -> float:
     if page is None or not started:
         return 0.0
-    frames, now = page.evaluate("() => [window.__ffFrames, performance.now()]")
-    return frames / max((now - t0_ms) / 1000.0, 1e-9)
+    frames, span_ms = page.evaluate("() => [window.__ffFrames, performance.now() - window.__ffT0]")
+    return float(frames) / max(span_ms / 1000.0, 1e-9)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="hair-in-current")
-    ap.add_argument("--seconds", type=float, default=15.0, help="length of each measured run")
-    ap.add_argument("--rounds", type=int, default=2, help="bare/viewer pairs, alternating")
+    ap.add_argument("--seconds", type=float, default=10.0, help="length of each measured chunk")
+    ap.add_argument("--rounds", type=int, default=4, help="bare/viewer pairs, alternating")
     ap.add_argument("--render-hz", type=float, default=20.0)
     ap.add_argument("--no-browser", action="store_true", help="measure the viewer with no tab attached")
     args = ap.parse_args()
@@ -116,25 +135,15 @@ def main() -> int:
 
         pw = sync_playwright().start()
         browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
-    bare: list[float] = []
-    viewed: list[float] = []
-    fps: list[float] = []
     try:
-        for r in range(args.rounds):
-            bare.append(bare_rate(args.scene, args.seconds))
-            rate, frames = viewer_rate(args.scene, args.seconds, args.render_hz, browser)
-            viewed.append(rate)
-            fps.append(frames)
-            print(
-                f"round {r + 1}: bare {bare[-1]:.2f} steps/s, viewer {viewed[-1]:.2f} steps/s"
-                + (f" (browser drawing {frames:.1f} frames/s)" if use_browser else ""),
-                flush=True,
-            )
+        results = measure(args.scene, args.seconds, args.rounds, args.render_hz, browser)
     finally:
         if browser is not None:
             browser.close()
         if pw is not None:
             pw.stop()
+    bare = [r[0] for r in results]
+    viewed = [r[1] for r in results]
     b, v = statistics.median(bare), statistics.median(viewed)
     where = "with a headless chromium tab attached (software WebGL)" if use_browser else "with no tab attached"
     print(

@@ -104,3 +104,20 @@ def test_poke_raises_kinetic_energy_over_the_unpoked_step(worker: SimWorker) -> 
     wait_for(lambda: on_sim(worker, lambda s: s.step_count) == 1, "the poked step")
     ke_poke = on_sim(worker, lambda s: s.fluid.kinetic_energy)
     assert ke_poke > ke_ref + 0.1 * 0.5 * mass * speed**2, (ke_ref, ke_poke)
+
+
+def test_stirring_pushes_the_fluid_only_up_to_the_stirrer_speed(worker: SimWorker) -> None:
+    dx = on_sim(worker, lambda s: s.domain["dx"])
+    center = 0.5 * np.asarray(on_sim(worker, lambda s: s.domain["size"]))
+    mass = 1000.0 * dx**3
+    # fluid at rest: the full missing speed is pushed
+    worker.poke_match(center[None, :], np.array([0.0, 0.0, 0.1]), mass, steps=4)
+    # a stirrer that does not move: nothing to push
+    worker.poke_match(center[None, :], np.zeros(3), mass, steps=4)
+    wait_for(lambda: worker.poke_count == 1, "the stir to register")
+    pokes = on_sim(worker, lambda s: list(worker._pokes))
+    assert len(pokes) == 1
+    dt = on_sim(worker, lambda s: s.dt)
+    v_here = on_sim(worker, lambda s: s.fluid.velocity_at(center[None, :])[0, 2])
+    expected = (0.1 - v_here) * mass / (4 * dt)
+    assert pokes[0].forces[0] == pytest.approx([0.0, 0.0, expected], rel=1e-5, abs=1e-12)

@@ -391,7 +391,7 @@ class Viewer:
             if dist < 1e-9:
                 return
             speed = min(dist / max(now - prev_t, 1e-3), 5.0 * self._poke_speed_scale())
-            self.poke_at(here, motion / dist, speed=speed, client=event.client)
+            self.poke_at(here, motion / dist, speed=speed, client=event.client, match=True)
 
     def _poke_speed_scale(self) -> float:
         return max(float(self.gui_poke_speed.value), 1e-6)
@@ -409,9 +409,13 @@ class Viewer:
         t_mid = 0.5 * (hit[0] + hit[1])
         return self.poke_at(origin + t_mid * direction, direction, speed=self._poke_speed_scale(), client=client)
 
-    def poke_at(self, center: np.ndarray, direction: np.ndarray, *, speed: float, client: Any = None) -> bool:
+    def poke_at(
+        self, center: np.ndarray, direction: np.ndarray, *, speed: float, client: Any = None, match: bool = False
+    ) -> bool:
         """Give a ball of fluid (radius 2 dx) around `center` a velocity kick of `speed` along `direction`
-        spread over `Poke steps` steps: force = mass x speed / (steps x dt) on the ball's cells."""
+        spread over `Poke steps` steps: force = mass x speed / (steps x dt) on the ball's cells.
+        With `match` (the stirrer), the kick only brings the fluid up to `speed` along `direction`:
+        fluid already moving that fast is not pushed further, so dragging does not pile up kicks."""
         dx = self.drawer.dx
         lo, hi = self.drawer.lo + 0.5 * dx, self.drawer.hi - 0.5 * dx
         center = np.clip(center, lo, hi)
@@ -423,7 +427,10 @@ class Viewer:
         mass = density * (4.0 / 3.0) * math.pi * (2.0 * dx) ** 3
         total = mass * speed / (steps * dt)
         forces = np.tile(direction * (total / len(points)), (len(points), 1))
-        self.worker.poke(points, forces, steps)
+        if match:
+            self.worker.poke_match(points, direction * speed, mass / len(points), steps)
+        else:
+            self.worker.poke(points, forces, steps)
         return True
 
     def _dt(self) -> float:

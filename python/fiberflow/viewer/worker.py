@@ -205,6 +205,25 @@ class SimWorker:
 
         self.call(do)
 
+    def poke_match(self, points: np.ndarray, velocity: np.ndarray, mass_per_point: float, steps: int) -> None:
+        """Push the fluid at `points` towards `velocity` (m/s): each point's mass (kg) gets the missing
+        velocity along `velocity`'s direction, spread over the next `steps` steps."""
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        target = np.asarray(velocity, dtype=np.float64).reshape(3)
+        speed = float(np.linalg.norm(target))
+        if speed == 0.0:
+            return
+
+        def do(sim: Any) -> None:
+            along = target / speed
+            current = np.asarray(sim.fluid.velocity_at(pts), dtype=np.float64) @ along
+            missing = np.clip(speed - current, 0.0, speed)  # never push against the drag direction
+            forces = np.outer(missing, along) * (mass_per_point / (max(int(steps), 1) * float(sim.dt)))
+            self._pokes.append(_Poke(pts, forces, max(int(steps), 1)))
+            self.poke_count += 1
+
+        self.call(do)
+
     def refresh(self) -> None:
         """Publish a snapshot now (e.g. after a display option changed while paused)."""
 
