@@ -158,7 +158,7 @@ pub fn project(
     if !(dt > 0.0 && dt.is_finite()) {
         return invalid(format!("pressure projection: dt must be > 0 (got {dt})"));
     }
-    if !(params.tolerance > 0.0) {
+    if params.tolerance.is_nan() || params.tolerance <= 0.0 {
         return invalid(format!(
             "pressure projection: tolerance must be > 0 (got {})",
             params.tolerance
@@ -219,7 +219,11 @@ pub fn project(
     const FLOOR: f64 = 1e-6;
     let floor = FLOOR * scale as f64 * vel.max_abs() as f64 * (fine.cells() as f64).sqrt();
     if bnorm <= floor {
-        return Ok(SolveStats { iterations: 0, residual: bnorm / floor * FLOOR, converged: true });
+        return Ok(SolveStats {
+            iterations: 0,
+            residual: bnorm / floor * FLOOR,
+            converged: true,
+        });
     }
     let tol = params.tolerance.max(floor / bnorm);
     let cap = params.max_iterations.max(1);
