@@ -13,7 +13,7 @@ import re
 import shutil
 import socket
 import time
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, Optional
 
 import numpy as np
 import pytest
@@ -109,6 +109,17 @@ def canvas_rgb(page: Any) -> np.ndarray:
     return rgb[:, int(0.26 * width) : int(0.68 * width)]
 
 
+def stable_canvas_rgb(page: Any, tries: int = 20) -> Optional[np.ndarray]:
+    """A canvas image once the drawing has settled (two consecutive captures alike), else None."""
+    previous = canvas_rgb(page)
+    for _ in range(tries):
+        current = canvas_rgb(page)
+        if np.count_nonzero(np.abs(current - previous).sum(axis=-1) > 60) < 20:
+            return current
+        previous = current
+    return None
+
+
 def fiber_pixels(rgb: np.ndarray) -> int:
     """Pixels of the fibers' red (lines (225, 40, 30), particles (240, 70, 40), shaded); tracers are
     viridis (purple to yellow), walls grey or pale, so only the fibers and the stirrer's red arrow are red."""
@@ -138,8 +149,8 @@ def test_scene_is_drawn_where_the_fibers_are(page: Any, viewer: Viewer) -> None:
     pause(page, viewer)
     background = np.array([255, 255, 255])
     shown = wait_for(
-        lambda: (lambda rgb: rgb if fiber_pixels(rgb) > 150 else None)(canvas_rgb(page)),
-        what="fiber-coloured pixels on the canvas",
+        lambda: (lambda rgb: rgb if rgb is not None and fiber_pixels(rgb) > 150 else None)(stable_canvas_rgb(page)),
+        what="fiber-coloured pixels on a settled canvas",
     )
     assert np.abs(shown - background).sum(axis=-1).max() > 100  # not an empty background
     drawer = viewer.drawer
@@ -147,12 +158,14 @@ def test_scene_is_drawn_where_the_fibers_are(page: Any, viewer: Viewer) -> None:
         for handle in (drawer._fibers, drawer._particles):
             handle.visible = False
         hidden = wait_for(
-            lambda: (lambda rgb: rgb if fiber_pixels(shown) - fiber_pixels(rgb) > 150 else None)(canvas_rgb(page)),
+            lambda: (lambda rgb: rgb if rgb is not None and fiber_pixels(shown) - fiber_pixels(rgb) > 150 else None)(
+                stable_canvas_rgb(page)
+            ),
             what="the fiber pixels to vanish with the fibers hidden",
         )
         changed = np.abs(shown - hidden).sum(axis=-1) > 60
         # the pixels that changed are the fibers' (the rest: their shaded sides, antialiased edges, and
-        # what they hid): a good part of them fiber-coloured in the shown frame, none far from a fiber pixel
+        # what they hid): a good part of them fiber-coloured in the shown frame
         assert np.count_nonzero(changed) > 150
         assert fiber_pixels(np.where(changed[..., None], shown, 255)) > 0.25 * np.count_nonzero(changed)
     finally:
