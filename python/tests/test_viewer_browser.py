@@ -1,10 +1,10 @@
 # Drives the live viewer through a real browser (Playwright + Debian's headless chromium with
 # software WebGL) and checks the running simulation through the Python objects in this process:
-# the scene is drawn (fiber-coloured pixels where the fibers are, gone when they are hidden); Step
-# advances simulated time by exactly one dt; the coupling slider changes the running simulation's
-# parameter; a click in the scene (poke) raises the fluid's kinetic energy above the same step
-# without the poke; a failing action shows a message in the page and the run goes on; two tabs
-# watch at once.
+# opening the page changes no parameter; the scene is drawn (fiber-coloured pixels where the fibers
+# are, gone when they are hidden); Step advances simulated time by exactly one dt; the coupling
+# slider changes the running simulation's parameter; a click in the scene (poke) raises the fluid's
+# kinetic energy above the same step without the poke; a failing action shows a message in the page
+# and the run goes on; two tabs watch at once; the Record button writes the next N frames.
 from __future__ import annotations
 
 import io
@@ -26,6 +26,7 @@ fiberflow = pytest.importorskip("fiberflow")
 from PIL import Image  # noqa: E402
 
 from fiberflow.viewer.app import Viewer  # noqa: E402
+from fiberflow.viewer.worker import PARAMETERS  # noqa: E402
 
 CHROMIUM = os.environ.get("FIBERFLOW_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
 if not os.path.exists(CHROMIUM):
@@ -85,6 +86,7 @@ def viewer(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Viewer]:
     sim = fiberflow.load(SCENE)
     v = Viewer(sim, scene_name=SCENE, port=free_port(), playing=False, out_dir=tmp_path_factory.mktemp("runs"))
     v.start()
+    v.initial_params = on_sim(v, lambda s: {n: getattr(s, n) for n in PARAMETERS})  # type: ignore[attr-defined]
     yield v
     v.stop()
 
@@ -143,6 +145,13 @@ def pause(page: Any, viewer: Viewer) -> None:
     click(page, "Pause")
     wait_for(lambda: not viewer.worker.playing, what="the simulation to pause")
     on_sim(viewer, lambda sim: None)  # the step in flight (if any) is done
+
+
+def test_opening_the_page_changes_no_parameter(page: Any, viewer: Viewer) -> None:
+    # the panel shows rounded values (log sliders); connecting must not write them back
+    wait_for(lambda: viewer.drawer.generation == viewer.worker.generation, what="the scene to be drawn")
+    params = on_sim(viewer, lambda s: {n: getattr(s, n) for n in PARAMETERS})
+    assert params == viewer.initial_params  # type: ignore[attr-defined]
 
 
 def test_scene_is_drawn_where_the_fibers_are(page: Any, viewer: Viewer) -> None:

@@ -468,8 +468,9 @@ class Viewer:
             for name in ("inflow_speed",):
                 value = params.get(name)
                 slider = self.sliders[name]
-                if not isinstance(value, (int, float)):
+                if not isinstance(value, (int, float)):  # e.g. no inflow in this scene
                     slider.disabled = True
+                    slider.value = slider.min
                     continue
                 slider.disabled = False
                 if rescale or value > slider.max:
@@ -490,6 +491,7 @@ class Viewer:
                     slider.value = float(np.clip(exponent, slider.min, slider.max))
                 else:  # zero (e.g. no bending stiffness) has no logarithm: shown disabled
                     slider.disabled = True
+                    slider.value = slider.min
             solver = params.get("pressure_solver")
             if isinstance(solver, str) and solver in self.gui_solver.options:
                 self.gui_solver.value = solver
