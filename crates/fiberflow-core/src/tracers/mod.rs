@@ -404,4 +404,3 @@ pub fn sort_by_cell(set: &mut TracerSet, flags: &CellFlags) {
     set.speed = order.par_iter().map(|&(_, i)| set.speed[i as usize]).collect();
     set.ids = order.par_iter().map(|&(_, i)| set.ids[i as usize]).collect();
 }
-
