@@ -12,24 +12,39 @@ use super::mac::{GridDims, MacVelocity};
 /// Eight `(flat face index, weight)` pairs; weights are non-negative and sum to 1.
 pub type Stencil8 = [(u32, f32); 8];
 
+/// `(lower index, upper index, fraction)` along one axis for grid coordinate `g`.
+/// Written without `floor`/`rem_euclid`, which are library calls on baseline x86-64 and made
+/// sampling several times slower: `as usize` truncates, which is the floor for `g ≥ 0`.
 #[inline(always)]
 fn axis_coord(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> (usize, usize, f32) {
     if periodic {
         let n = n_cells as f32;
-        let mut g = g.rem_euclid(n);
+        let g = if g.is_finite() { g } else { 0.0 };
+        // Wrap into [0, n): one or two corrections cover any point a step can reach; far-away
+        // points fall back to the exact (slow) remainder.
+        let mut g = if g >= 0.0 && g < n {
+            g
+        } else if g < 0.0 && g >= -n {
+            g + n
+        } else if g >= n && g < 2.0 * n {
+            g - n
+        } else {
+            g.rem_euclid(n)
+        };
         if g >= n {
             g = 0.0;
         }
-        let i0 = (g.floor() as usize).min(n_cells - 1);
+        let i0 = (g as usize).min(n_cells - 1);
         let t = g - i0 as f32;
-        (i0, (i0 + 1) % n_cells, t)
+        let i1 = if i0 + 1 == n_cells { 0 } else { i0 + 1 };
+        (i0, i1, t)
     } else {
-        let max = (n_faces - 1) as f32;
         if n_faces == 1 {
             return (0, 0, 0.0);
         }
+        let max = (n_faces - 1) as f32;
         let g = if g.is_nan() { 0.0 } else { g.clamp(0.0, max) };
-        let i0 = (g.floor() as usize).min(n_faces - 2);
+        let i0 = (g as usize).min(n_faces - 2);
         (i0, i0 + 1, g - i0 as f32)
     }
 }
