@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import socket
 import statistics
 import sys
@@ -21,18 +20,8 @@ from typing import Any
 
 import fiberflow
 from fiberflow.viewer.app import Viewer
+from fiberflow.viewer.browser import CHROMIUM_ARGS, chromium_path
 
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-dev-shm-usage",
-]
 
 
 def measure(
@@ -121,7 +110,7 @@ def main() -> int:
     ap.add_argument("--no-browser", action="store_true", help="measure the viewer with no tab attached")
     args = ap.parse_args()
 
-    chromium = os.environ.get("FIBERFLOW_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+    chromium = chromium_path()
     use_browser = not args.no_browser
     if use_browser and not os.path.exists(chromium):
         print(

@@ -10,7 +10,6 @@ from __future__ import annotations
 import io
 import os
 import re
-import shutil
 import socket
 import time
 from typing import Any, Callable, Iterator, Optional
@@ -26,26 +25,16 @@ fiberflow = pytest.importorskip("fiberflow")
 from PIL import Image  # noqa: E402
 
 from fiberflow.viewer.app import Viewer  # noqa: E402
+from fiberflow.viewer.browser import CHROMIUM_ARGS, chromium_path  # noqa: E402
 from fiberflow.viewer.worker import PARAMETERS  # noqa: E402
 
-CHROMIUM = os.environ.get("FIBERFLOW_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+CHROMIUM = chromium_path()
 if not os.path.exists(CHROMIUM):
     pytest.skip(
         f"Debian chromium not found at {CHROMIUM} (run python/fiberflow/viewer/setup_browser.sh)",
         allow_module_level=True,
     )
 
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-dev-shm-usage",
-]
 SCENE = "hair-in-current"
 TIMEOUT = 90.0  # seconds; software WebGL on a busy 2-core machine is slow to start
 
