@@ -111,11 +111,16 @@ def stable_canvas_rgb(page: Any, tries: int = 20) -> Optional[np.ndarray]:
     return None
 
 
-def fiber_pixels(rgb: np.ndarray) -> int:
+def fiber_mask(rgb: np.ndarray) -> np.ndarray:
     """Pixels of the fibers' red (lines (225, 40, 30), particles (240, 70, 40), shaded); tracers are
     viridis (purple to yellow), walls grey or pale, so only the fibers and the stirrer's red arrow are red."""
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    return int(np.count_nonzero((r > 140) & (r - g > 80) & (r - b > 80)))
+    return (r > 140) & (r - g > 80) & (r - b > 80)
+
+
+def fiber_pixels(rgb: np.ndarray) -> int:
+    """How many fiber-red pixels `rgb` holds."""
+    return int(np.count_nonzero(fiber_mask(rgb)))
 
 
 def control(page: Any, label: str, inner: str = "input") -> Any:
@@ -161,11 +166,11 @@ def test_scene_is_drawn_where_the_fibers_are(page: Any, viewer: Viewer) -> None:
             ),
             what="the fiber pixels to vanish with the fibers hidden",
         )
-        changed = np.abs(shown - hidden).sum(axis=-1) > 60
-        # the pixels that changed are the fibers' (the rest: their shaded sides, antialiased edges, and
-        # what they hid): a good part of them fiber-coloured in the shown frame
-        assert np.count_nonzero(changed) > 150
-        assert fiber_pixels(np.where(changed[..., None], shown, 255)) > 0.25 * np.count_nonzero(changed)
+        # Hiding the fibers removes red pixels where they were drawn and adds almost none (other
+        # pixels may change too: the tracer cloud redraws between the two frames, so only red counts).
+        vanished = fiber_mask(shown) & ~fiber_mask(hidden)
+        assert np.count_nonzero(vanished) > 150
+        assert np.count_nonzero(fiber_mask(hidden) & ~fiber_mask(shown)) < 0.1 * np.count_nonzero(vanished)
     finally:
         for handle in (drawer._fibers, drawer._particles):
             handle.visible = True
