@@ -31,6 +31,7 @@ fn main() {
         let mut total = Vec::new();
         let mut stages: Vec<(&'static str, Vec<f64>)> = Vec::new();
         let mut iters = Vec::new();
+        let mut visc_iters = Vec::new();
         let mut ms_per_iter = Vec::new();
         for _ in 0..measured {
             let t0 = std::time::Instant::now();
@@ -43,6 +44,7 @@ fn main() {
                 }
             }
             iters.push(d.pressure.iterations as f64);
+            visc_iters.push(d.viscosity_iterations as f64);
             if d.pressure.iterations > 0 {
                 ms_per_iter.push(sim.timers.get("pressure") * 1e3 / d.pressure.iterations as f64);
             }
@@ -63,6 +65,10 @@ fn main() {
             "MGPCG iterations    median {:>9.1} (tol {:.0e}, warm start)",
             median(iters),
             sim.params.fluid.pressure.tolerance
+        );
+        println!(
+            "viscosity CG its    median {:>9.1} (all three components)",
+            median(visc_iters)
         );
         println!(
             "MGPCG ms/iteration  median {:>9.3} ms  (floor {floor_ms:.2} ms, ratio {:.2})",

@@ -15,9 +15,10 @@ use crate::coupling::{CouplingParams, CouplingStats};
 use crate::error::{invalid, SimError, SimResult};
 use crate::fibers::{forces::FiberEnvironment, FiberParams, FiberSet};
 use crate::fluid::{self, FluidGeometry, FluidParams, FluidState, FluidWorkspace, SolveStats};
-use crate::grid::{det_sum, CellFlags, DomainBoundaries, GridDims, Obstacle};
+use crate::grid::{CellFlags, DomainBoundaries, GridDims, Obstacle};
 use crate::timing::StageTimes;
 use crate::tracers::{TracerParams, TracerSet};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Everything that defines a simulation and is not state.
@@ -179,6 +180,18 @@ impl Simulation {
 
     /// Advance by `dt` seconds (split into substeps when `max_cfl` asks for it).
     pub fn step(&mut self, dt: f32) -> SimResult<&Diagnostics> {
+        // Run the whole step on a worker of the current rayon pool: called from outside the pool,
+        // every parallel loop would otherwise be injected into it and waited for from here (a
+        // cross-thread hand-off per loop, hundreds per step).
+        if rayon::current_thread_index().is_none() {
+            rayon::scope(|_| self.step_in_pool(dt))?;
+            return Ok(&self.diagnostics);
+        }
+        self.step_in_pool(dt)?;
+        Ok(&self.diagnostics)
+    }
+
+    fn step_in_pool(&mut self, dt: f32) -> SimResult<()> {
         if !(dt > 0.0 && dt.is_finite()) {
             return invalid(format!("dt must be > 0 (got {dt})"));
         }
@@ -199,7 +212,7 @@ impl Simulation {
         self.state.step += 1;
         self.diagnostics.substeps = substeps;
         self.update_diagnostics(h);
-        Ok(&self.diagnostics)
+        Ok(())
     }
 
     fn substep(&mut self, dt: f32) -> SimResult<()> {
@@ -333,22 +346,50 @@ impl Simulation {
         let mut ke = 0.0;
         let mut mom = [0.0; 3];
         for a in 0..3 {
-            // On a periodic axis the duplicate face layer is counted once.
+            // Face weights: ½ on the two boundary layers of a wall axis (each half outside the
+            // fluid), 0 on the duplicate last layer of a periodic axis (counted once), 1 elsewhere.
             let s = d.face_shape(a);
-            let skip_last = periodic[a];
-            let weight = |idx: usize| -> f64 {
-                let coord = [idx % s[0], (idx / s[0]) % s[1], idx / (s[0] * s[1])];
-                let f = coord[a];
-                if skip_last && f == d.n[a] {
-                    0.0
-                } else if !skip_last && (f == 0 || f == d.n[a]) {
+            let layer_weight = |f: usize| -> f64 {
+                if periodic[a] {
+                    if f == d.n[a] {
+                        0.0
+                    } else {
+                        1.0
+                    }
+                } else if f == 0 || f == d.n[a] {
                     0.5
                 } else {
                     1.0
                 }
             };
-            ke += det_sum(&vel.c[a], |i, &u| weight(i) * (u as f64) * (u as f64));
-            mom[a] = det_sum(&vel.c[a], |i, &u| weight(i) * u as f64) * rho * cell_vol;
+            // Per-row partial sums, added in row order: deterministic for any thread count.
+            let rows: Vec<(f64, f64)> = vel.c[a]
+                .par_chunks(s[0])
+                .enumerate()
+                .map(|(row, u)| {
+                    let (j, k) = (row % s[1], row / s[1]);
+                    let (mut e, mut m) = (0.0f64, 0.0f64);
+                    if a == 0 {
+                        for (i, &u) in u.iter().enumerate() {
+                            let w = layer_weight(i);
+                            e += w * (u as f64) * (u as f64);
+                            m += w * u as f64;
+                        }
+                    } else {
+                        for &u in u {
+                            e += (u as f64) * (u as f64);
+                            m += u as f64;
+                        }
+                        let w = layer_weight(if a == 1 { j } else { k });
+                        e *= w;
+                        m *= w;
+                    }
+                    (e, m)
+                })
+                .collect();
+            let (e, m) = rows.iter().fold((0.0, 0.0), |acc, r| (acc.0 + r.0, acc.1 + r.1));
+            ke += e;
+            mom[a] = m * rho * cell_vol;
         }
         let diag = &mut self.diagnostics;
         diag.kinetic_energy = 0.5 * rho * cell_vol * ke;
@@ -361,8 +402,9 @@ impl Simulation {
 
 /// Fail with the stage's name if any velocity is NaN/Inf or above `limit` m/s.
 pub fn check_finite(vel: &crate::grid::MacVelocity, limit: f32, stage: &'static str, step: u64) -> SimResult<()> {
-    let m = vel.max_abs();
-    let bad = vel.c.iter().any(|c| c.iter().any(|x| !x.is_finite()));
+    let m = vel.max_abs_checked();
+    let bad = m.is_none();
+    let m = m.unwrap_or(f32::NAN);
     if bad || !(m <= limit) {
         return Err(SimError::Diverged {
             stage,

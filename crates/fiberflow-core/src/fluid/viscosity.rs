@@ -16,7 +16,7 @@
 
 use crate::error::{SimError, SimResult};
 use crate::fluid::advect::AdvectWorkspace;
-use crate::grid::{det_sum_range, Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
+use crate::grid::{Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -48,11 +48,31 @@ pub struct ViscosityWorkspace {
     mask: [Vec<u8>; 3],
     /// Diagonal weight D (sum of neighbour weights).
     diag: [Vec<u8>; 3],
+    /// Faces whose right-hand side has a known boundary part `α·R_f`: `R_f` is
+    /// `Σ u[known] + ghost`, the known faces' values read at solve time (inflow speeds may change).
+    rhs: [Vec<BoundaryRhs>; 3],
+    /// The boundaries the tables were built for (rebuilt when they change).
+    bc: Option<DomainBoundaries>,
+}
+
+/// The boundary part of one face's right-hand side.
+#[derive(Debug, Clone, Copy)]
+struct BoundaryRhs {
+    face: u32,
+    /// Fixed neighbour faces along the component's own axis (`u32::MAX`: none).
+    known: [u32; 2],
+    /// `Σ 2·u_wall` over the no-slip walls half a cell away.
+    ghost: f32,
 }
 
 impl ViscosityWorkspace {
     pub fn bytes(&self) -> usize {
-        self.mask.iter().chain(self.diag.iter()).map(Vec::len).sum()
+        self.mask.iter().chain(self.diag.iter()).map(Vec::len).sum::<usize>()
+            + self
+                .rhs
+                .iter()
+                .map(|r| r.capacity() * std::mem::size_of::<BoundaryRhs>())
+                .sum::<usize>()
     }
 }
 
@@ -111,6 +131,7 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
         let s = dims.face_shape(a);
         let mut mask = vec![0u8; dims.faces(a)];
         let mut diag = vec![0u8; dims.faces(a)];
+        let mut rhs = Vec::new();
         for k in 0..s[2] {
             for j in 0..s[1] {
                 for i in 0..s[0] {
@@ -121,32 +142,44 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
                         continue;
                     }
                     let (mut m, mut d) = (UNKNOWN, 0u8);
+                    let mut entry = BoundaryRhs {
+                        face: f as u32,
+                        known: [u32::MAX; 2],
+                        ghost: 0.0,
+                    };
                     for dir in 0..6 {
                         match neighbour(&dims, masks, bc, a, idx, dir) {
                             Nbr::Unknown => {
                                 m |= 1 << dir;
                                 d += 1;
                             }
-                            Nbr::Known(_) => {
+                            Nbr::Known(n) => {
                                 m |= HAS_RHS;
                                 d += 1;
+                                entry.known[dir % 2] = n as u32;
                             }
-                            Nbr::Ghost { .. } => {
+                            Nbr::Ghost { wall } => {
                                 m |= HAS_RHS;
                                 d += 2;
+                                entry.ghost += 2.0 * wall;
                             }
                             Nbr::ZeroGradient => {}
                         }
                     }
                     mask[f] = m;
                     diag[f] = d;
+                    if m & HAS_RHS != 0 {
+                        rhs.push(entry);
+                    }
                 }
             }
         }
         ws.mask[a] = mask;
         ws.diag[a] = diag;
+        ws.rhs[a] = rhs;
     }
     ws.dims = Some(dims);
+    ws.bc = Some(bc.clone());
 }
 
 /// Signed flat-index offset of the neighbour in direction `dir` of a face at `idx`, wrapping on
@@ -168,7 +201,8 @@ fn nbr_offset(s: [usize; 3], len: [usize; 3], idx: [usize; 3], dir: usize) -> is
     }
 }
 
-/// `out = A·x` on unknown faces, 0 elsewhere.
+/// `out = A·x` on unknown faces, 0 elsewhere; returns `Σ x·out` (deterministic: per-row partial
+/// sums added in row order).
 fn apply(
     dims: &GridDims,
     periodic: [bool; 3],
@@ -178,50 +212,89 @@ fn apply(
     alpha: f32,
     x: &[f32],
     out: &mut [f32],
-) {
+) -> f64 {
     let s = dims.face_shape(a);
     let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
-    out.par_chunks_mut(s[0]).enumerate().for_each(|(row, o)| {
-        let j = row % s[1];
-        let k = row / s[1];
-        let base = row * s[0];
-        // Row-constant offsets for ±y, ±z; x offsets only differ at the row ends.
-        let oy = [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)];
-        let oz = [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)];
-        for (i, oi) in o.iter_mut().enumerate() {
-            let f = base + i;
-            let m = mask[f];
-            if m & UNKNOWN == 0 {
-                *oi = 0.0;
-                continue;
+    let partial: Vec<f64> = out
+        .par_chunks_mut(s[0])
+        .enumerate()
+        .map(|(row, o)| {
+            let j = row % s[1];
+            let k = row / s[1];
+            let base = row * s[0];
+            // Row-constant offsets for ±y, ±z; x offsets only differ at the row ends.
+            let oy = [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)];
+            let oz = [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)];
+            let mut dot = 0.0f64;
+            for (i, oi) in o.iter_mut().enumerate() {
+                let f = base + i;
+                let m = mask[f];
+                if m & UNKNOWN == 0 {
+                    *oi = 0.0;
+                    continue;
+                }
+                let at = |off: isize| x[(f as isize + off) as usize];
+                let mut sum = 0.0f32;
+                if m & 1 != 0 {
+                    sum += at(nbr_offset(s, len, [i, j, k], 0));
+                }
+                if m & 2 != 0 {
+                    sum += at(nbr_offset(s, len, [i, j, k], 1));
+                }
+                if m & 4 != 0 {
+                    sum += at(oy[0]);
+                }
+                if m & 8 != 0 {
+                    sum += at(oy[1]);
+                }
+                if m & 16 != 0 {
+                    sum += at(oz[0]);
+                }
+                if m & 32 != 0 {
+                    sum += at(oz[1]);
+                }
+                let v = (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum;
+                *oi = v;
+                dot += x[f] as f64 * v as f64;
             }
-            let at = |off: isize| x[(f as isize + off) as usize];
-            let mut sum = 0.0f32;
-            if m & 1 != 0 {
-                sum += at(nbr_offset(s, len, [i, j, k], 0));
-            }
-            if m & 2 != 0 {
-                sum += at(nbr_offset(s, len, [i, j, k], 1));
-            }
-            if m & 4 != 0 {
-                sum += at(oy[0]);
-            }
-            if m & 8 != 0 {
-                sum += at(oy[1]);
-            }
-            if m & 16 != 0 {
-                sum += at(oz[0]);
-            }
-            if m & 32 != 0 {
-                sum += at(oz[1]);
-            }
-            *oi = (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum;
-        }
-    });
+            dot
+        })
+        .collect();
+    partial.iter().sum()
+}
+
+/// Deterministic fused pass over fixed chunks of `n` entries: `f(range)` returns a partial
+/// `[f64; 3]`, summed in chunk order.
+fn fused_sums(n: usize, f: impl Fn(std::ops::Range<usize>) -> [f64; 3] + Sync) -> [f64; 3] {
+    const CHUNK: usize = 8192;
+    let partial: Vec<[f64; 3]> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| f(c * CHUNK..((c + 1) * CHUNK).min(n)))
+        .collect();
+    partial
+        .iter()
+        .fold([0.0; 3], |acc, p| [acc[0] + p[0], acc[1] + p[1], acc[2] + p[2]])
+}
+
+/// Raw pointer for the fused passes, which write disjoint chunk ranges of several vectors.
+#[derive(Clone, Copy)]
+struct Ptr(*mut f32);
+unsafe impl Send for Ptr {}
+unsafe impl Sync for Ptr {}
+impl Ptr {
+    /// # Safety
+    /// `range` lies inside the vector and no other thread touches it meanwhile.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [f32] {
+        std::slice::from_raw_parts_mut(self.0.add(range.start), range.len())
+    }
 }
 
 /// Diffuse `vel` implicitly over `dt` with kinematic viscosity `nu` (m²/s). Borrows the
 /// advection scratch fields as CG vectors. Returns the CG iterations summed over components.
+///
+/// Each CG iteration is three passes over the faces: `q = A d` with `d·q`; `x += λd`, `r −= λq`
+/// with `r·z` and `r·r` (`z = r/D` is never stored); `d = z + β d`.
 #[allow(clippy::too_many_arguments)]
 pub fn diffuse(
     vel: &mut MacVelocity,
@@ -237,7 +310,7 @@ pub fn diffuse(
         return Ok(0);
     }
     let dims = vel.dims;
-    if ws.dims != Some(dims) {
+    if ws.dims != Some(dims) || ws.bc.as_ref() != Some(bc) {
         build(ws, dims, masks, bc);
     }
     let alpha = nu * dt / (dims.dx * dims.dx);
@@ -245,54 +318,54 @@ pub fn diffuse(
     let mut total = 0;
     for a in 0..3 {
         let (mask, diag) = (&ws.mask[a], &ws.diag[a]);
-        let s = dims.face_shape(a);
         let x = &mut vel.c[a];
-        // b = u* + α R, kept in `q` first; then r = b − A x.
+        let n = x.len();
         let r = &mut scratch.tmp1.c[a];
         let d = &mut scratch.tmp2.c[a];
         let q = &mut scratch.src.c[a];
-        {
-            let xs: &[f32] = x;
-            q.par_chunks_mut(s[0]).enumerate().for_each(|(row, o)| {
-                let j = row % s[1];
-                let k = row / s[1];
-                let base = row * s[0];
-                for (i, oi) in o.iter_mut().enumerate() {
-                    let f = base + i;
-                    let m = mask[f];
-                    if m & UNKNOWN == 0 {
-                        *oi = 0.0;
-                        continue;
-                    }
-                    let mut rhs = xs[f];
-                    if m & HAS_RHS != 0 {
-                        for dir in 0..6 {
-                            match neighbour(&dims, masks, bc, a, [i, j, k], dir) {
-                                Nbr::Known(n) => rhs += alpha * xs[n],
-                                Nbr::Ghost { wall } => rhs += 2.0 * alpha * wall,
-                                _ => {}
-                            }
-                        }
-                    }
-                    *oi = rhs;
+        let inv_diag = |f: usize| 1.0 / (1.0 + alpha * diag[f] as f32);
+        // q = b = u* + α R on unknown faces (0 elsewhere).
+        q.par_iter_mut()
+            .zip(x.par_iter())
+            .zip(mask.par_iter())
+            .for_each(|((q, &x), &m)| *q = if m & UNKNOWN != 0 { x } else { 0.0 });
+        for e in &ws.rhs[a] {
+            let mut add = e.ghost;
+            for &kn in &e.known {
+                if kn != u32::MAX {
+                    add += x[kn as usize];
                 }
-            });
+            }
+            q[e.face as usize] += alpha * add;
         }
+        // r = b − A x, d = z = r/D; sums ‖b‖², r·z, ‖r‖².
         apply(&dims, periodic, a, mask, diag, alpha, x, r);
-        r.par_iter_mut().zip(q.par_iter()).for_each(|(ri, bi)| *ri = bi - *ri);
-        let bnorm = det_sum_range(q.len(), |i| (q[i] as f64).powi(2)).sqrt();
+        let [bb, mut rz, mut rr] = {
+            let (rp, dp) = (Ptr(r.as_mut_ptr()), Ptr(d.as_mut_ptr()));
+            let q = &*q;
+            fused_sums(n, |range| {
+                // SAFETY: chunk ranges are disjoint and inside r and d.
+                let (rs, ds) = unsafe { (rp.slice(range.clone()), dp.slice(range.clone())) };
+                let mut acc = [0.0f64; 3];
+                for (o, f) in range.enumerate() {
+                    let ri = q[f] - rs[o];
+                    let zi = ri * inv_diag(f);
+                    rs[o] = ri;
+                    ds[o] = zi;
+                    acc[0] += q[f] as f64 * q[f] as f64;
+                    acc[1] += ri as f64 * zi as f64;
+                    acc[2] += ri as f64 * ri as f64;
+                }
+                acc
+            })
+        };
+        let bnorm = bb.sqrt();
         if bnorm == 0.0 {
             continue;
         }
-        let inv_diag = |f: usize| 1.0 / (1.0 + alpha * diag[f] as f32);
-        // d = z = M⁻¹ r
-        d.par_iter_mut()
-            .enumerate()
-            .for_each(|(f, di)| *di = r[f] * inv_diag(f));
-        let mut rz = det_sum_range(r.len(), |f| r[f] as f64 * d[f] as f64);
         let mut it = 0;
         loop {
-            let rnorm = det_sum_range(r.len(), |f| (r[f] as f64).powi(2)).sqrt();
+            let rnorm = rr.sqrt();
             if rnorm <= params.tolerance * bnorm {
                 break;
             }
@@ -306,20 +379,37 @@ pub fn diffuse(
                 }
                 break;
             }
-            apply(&dims, periodic, a, mask, diag, alpha, d, q);
-            let dq = det_sum_range(d.len(), |f| d[f] as f64 * q[f] as f64);
+            let dq = apply(&dims, periodic, a, mask, diag, alpha, d, q);
             if dq <= 0.0 {
                 break;
             }
             let step = (rz / dq) as f32;
-            x.par_iter_mut().zip(d.par_iter()).for_each(|(xi, di)| *xi += step * di);
-            r.par_iter_mut().zip(q.par_iter()).for_each(|(ri, qi)| *ri -= step * qi);
-            let rz_new = det_sum_range(r.len(), |f| r[f] as f64 * r[f] as f64 * inv_diag(f) as f64);
+            let [rz_new, rr_new, _] = {
+                let (xp, rp) = (Ptr(x.as_mut_ptr()), Ptr(r.as_mut_ptr()));
+                let (d, q) = (&*d, &*q);
+                fused_sums(n, |range| {
+                    // SAFETY: chunk ranges are disjoint and inside x and r.
+                    let (xs, rs) = unsafe { (xp.slice(range.clone()), rp.slice(range.clone())) };
+                    let mut acc = [0.0f64; 3];
+                    for (o, f) in range.enumerate() {
+                        xs[o] += step * d[f];
+                        let ri = rs[o] - step * q[f];
+                        rs[o] = ri;
+                        acc[0] += ri as f64 * ri as f64 * inv_diag(f) as f64;
+                        acc[1] += ri as f64 * ri as f64;
+                    }
+                    acc
+                })
+            };
             let beta = (rz_new / rz) as f32;
             rz = rz_new;
-            d.par_iter_mut()
-                .enumerate()
-                .for_each(|(f, di)| *di = r[f] * inv_diag(f) + beta * *di);
+            rr = rr_new;
+            {
+                let r = &*r;
+                d.par_iter_mut()
+                    .enumerate()
+                    .for_each(|(f, di)| *di = r[f] * inv_diag(f) + beta * *di);
+            }
             it += 1;
         }
         total += it;

@@ -43,8 +43,10 @@ fn axis_coord(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> (usize,
             return (0, 0, 0.0);
         }
         let max = (n_faces - 1) as f32;
-        let g = if g.is_nan() { 0.0 } else { g.clamp(0.0, max) };
-        let i0 = (g as usize).min(n_faces - 2);
+        // `max`/`min` return the non-NaN operand: NaN lands on 0, branch-free.
+        let g = g.max(0.0).min(max);
+        // SAFETY: `g` is finite and in [0, n_faces − 1], which fits an i32 for any grid we hold.
+        let i0 = (unsafe { g.to_int_unchecked::<i32>() } as usize).min(n_faces - 2);
         (i0, i0 + 1, g - i0 as f32)
     }
 }
@@ -91,6 +93,16 @@ pub fn trilinear_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: 
 /// Interpolate one face component at `pos` (the same weights as [`trilinear_stencil`]).
 #[inline]
 pub fn sample_face(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> f32 {
+    // The common all-walls case gets its own copy with the wrap branches compiled out.
+    if periodic == [false; 3] {
+        sample_face_impl(field, dims, axis, pos, [false; 3])
+    } else {
+        sample_face_impl(field, dims, axis, pos, periodic)
+    }
+}
+
+#[inline(always)]
+fn sample_face_impl(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> f32 {
     let inv = 1.0 / dims.dx;
     let s = dims.face_shape(axis);
     let mut c = [(0usize, 0usize, 0.0f32); 3];
@@ -99,12 +111,32 @@ pub fn sample_face(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], p
         c[b] = axis_coord(g, s[b], dims.n[b], periodic[b]);
     }
     let (sx, sxy) = (s[0], s[0] * s[1]);
+    assert_eq!(
+        field.len(),
+        sxy * s[2],
+        "sample_face: field length does not match the grid"
+    );
+    trilinear(field, c, sx, sxy)
+}
+
+/// Trilinear combination of the eight values of `f` around the per-axis `(lower, upper,
+/// fraction)` coordinates `c` (x-stride 1, y-stride `sx`, z-stride `sxy`).
+#[inline(always)]
+fn trilinear(f: &[f32], c: [(usize, usize, f32); 3], sx: usize, sxy: usize) -> f32 {
     let (j0, j1, k0, k1) = (c[1].0 * sx, c[1].1 * sx, c[2].0 * sxy, c[2].1 * sxy);
     let (tx, ty, tz) = (c[0].2, c[1].2, c[2].2);
-    let f = field;
-    let lerp = |row: usize| f[row + c[0].0] + tx * (f[row + c[0].1] - f[row + c[0].0]);
-    let y0 = lerp(j0 + k0) + ty * (lerp(j1 + k0) - lerp(j0 + k0));
-    let y1 = lerp(j0 + k1) + ty * (lerp(j1 + k1) - lerp(j0 + k1));
+    debug_assert!(c[0].0.max(c[0].1) + j0.max(j1) + k0.max(k1) < f.len());
+    // SAFETY: `axis_coord` clamps (or wraps) every index into its axis's range and the caller
+    // checked that `f` holds the whole face grid, so every index below is < f.len().
+    let at = |q: usize| unsafe { *f.get_unchecked(q) };
+    let lerp = |row: usize| {
+        let a = at(row + c[0].0);
+        a + tx * (at(row + c[0].1) - a)
+    };
+    let (a00, a10) = (lerp(j0 + k0), lerp(j1 + k0));
+    let (a01, a11) = (lerp(j0 + k1), lerp(j1 + k1));
+    let y0 = a00 + ty * (a10 - a00);
+    let y1 = a01 + ty * (a11 - a01);
     y0 + tz * (y1 - y0)
 }
 
@@ -112,6 +144,15 @@ pub fn sample_face(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], p
 /// with the face and cell-centre coordinates of each axis computed once for all three.
 #[inline]
 pub fn sample_velocity(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
+    if periodic == [false; 3] {
+        sample_velocity_impl(vel, x, [false; 3])
+    } else {
+        sample_velocity_impl(vel, x, periodic)
+    }
+}
+
+#[inline(always)]
+fn sample_velocity_impl(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
     let d = &vel.dims;
     let inv = 1.0 / d.dx;
     let mut face = [(0usize, 0usize, 0.0f32); 3];
@@ -131,14 +172,102 @@ pub fn sample_velocity(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [
         let sx = d.n[0] + usize::from(a == 0);
         let sxy = sx * (d.n[1] + usize::from(a == 1));
         let f = &vel.c[a];
-        let (j0, j1, k0, k1) = (c[1].0 * sx, c[1].1 * sx, c[2].0 * sxy, c[2].1 * sxy);
-        let (tx, ty, tz) = (c[0].2, c[1].2, c[2].2);
-        let lerp = |row: usize| f[row + c[0].0] + tx * (f[row + c[0].1] - f[row + c[0].0]);
-        let y0 = lerp(j0 + k0) + ty * (lerp(j1 + k0) - lerp(j0 + k0));
-        let y1 = lerp(j0 + k1) + ty * (lerp(j1 + k1) - lerp(j0 + k1));
-        out[a] = y0 + tz * (y1 - y0);
+        assert_eq!(
+            f.len(),
+            sxy * (d.n[2] + usize::from(a == 2)),
+            "sample_velocity: component {a} length"
+        );
+        out[a] = trilinear(f, c, sx, sxy);
     }
     out
+}
+
+/// The velocity at the centre of face `idx` of component `axis` — what [`sample_velocity`] gives
+/// there, computed from the face grid directly: the face's own value, and for each other
+/// component `b` the mean of the four `b`-faces around it (indices `idx[axis]−1, idx[axis]` along
+/// `axis`, `idx[b], idx[b]+1` along `b`). Faces on a domain side along `axis`, and faces next to
+/// the wrap of a periodic axis, fall back to [`sample_velocity`].
+#[inline]
+pub fn face_velocity(vel: &MacVelocity, axis: usize, idx: [usize; 3], periodic: [bool; 3]) -> [f32; 3] {
+    let d = &vel.dims;
+    // On a periodic axis `b` the last b-face row is folded onto face 0 by the sampler.
+    let wraps = (0..3).any(|b| b != axis && periodic[b] && idx[b] + 1 == d.n[b]);
+    if idx[axis] == 0 || idx[axis] >= d.n[axis] || wraps {
+        return sample_velocity(vel, d.face_pos(axis, idx[0], idx[1], idx[2]), periodic);
+    }
+    let mut out = [0.0f32; 3];
+    for (b, o) in out.iter_mut().enumerate() {
+        let f = &vel.c[b];
+        if b == axis {
+            *o = f[d.face(b, idx[0], idx[1], idx[2])];
+            continue;
+        }
+        let s = d.face_shape(b);
+        let stride = [1, s[0], s[0] * s[1]];
+        let mut lo = idx;
+        lo[axis] -= 1;
+        let base = d.face(b, lo[0], lo[1], lo[2]);
+        let (sa, sb) = (stride[axis], stride[b]);
+        *o = 0.25 * ((f[base] + f[base + sa]) + (f[base + sb] + f[base + sa + sb]));
+    }
+    out
+}
+
+/// [`face_velocity`] for every face of the row `(j, k)` of component `axis` (the faces along x),
+/// into `out` (resized to the row's length). The four-face means read contiguous slices; only
+/// the faces that [`face_velocity`] sends to the sampler take it.
+pub fn face_velocity_row(
+    vel: &MacVelocity,
+    axis: usize,
+    j: usize,
+    k: usize,
+    periodic: [bool; 3],
+    out: &mut Vec<[f32; 3]>,
+) {
+    let d = &vel.dims;
+    let s = d.face_shape(axis);
+    let n0 = d.n[0];
+    out.clear();
+    out.resize(s[0], [0.0; 3]);
+    let own = &vel.c[axis][d.face(axis, 0, j, k)..][..s[0]];
+    // Row-level conditions of the fast path (`face_velocity`'s fallbacks).
+    let along = [0, j, k][axis];
+    let row_ok = (axis == 0 || (along >= 1 && along < d.n[axis]))
+        && !(axis != 1 && periodic[1] && j + 1 == d.n[1])
+        && !(axis != 2 && periodic[2] && k + 1 == d.n[2]);
+    let fast = |i: usize| row_ok && (axis != 0 || (i >= 1 && i < n0)) && !(axis != 0 && periodic[0] && i + 1 == n0);
+    for (i, o) in out.iter_mut().enumerate() {
+        o[axis] = own[i];
+    }
+    for b in (0..3).filter(|&b| b != axis) {
+        let sb = d.face_shape(b);
+        let stride = [1, sb[0], sb[0] * sb[1]];
+        let (sa, sbb) = (stride[axis], stride[b]);
+        if !row_ok {
+            break;
+        }
+        // Flat index of face (i = 0) of the "lower" b-face of this row, shifted back along axis.
+        let (lj, lk) = match axis {
+            0 => (j, k),
+            1 => (j - 1, k),
+            _ => (j, k - 1),
+        };
+        let base = d.face(b, 0, lj, lk);
+        let f = &vel.c[b];
+        let (lo_i, hi_i) = if axis == 0 { (1, n0) } else { (0, s[0]) };
+        let shift = usize::from(axis == 0);
+        let need = base + (hi_i - shift).saturating_sub(1) + sa + sbb;
+        assert!(need < f.len(), "face_velocity_row: index out of range");
+        for i in lo_i..hi_i {
+            let q = base + i - shift;
+            out[i][b] = 0.25 * ((f[q] + f[q + sa]) + (f[q + sbb] + f[q + sa + sbb]));
+        }
+    }
+    for (i, o) in out.iter_mut().enumerate() {
+        if !fast(i) {
+            *o = sample_velocity(vel, d.face_pos(axis, i, j, k), periodic);
+        }
+    }
 }
 
 /// Add `value·weight` onto the faces of the stencil of `pos` (the adjoint of [`sample_face`]).
@@ -191,6 +320,33 @@ mod tests {
                         fast[a]
                     );
                     assert!((sample_face(&v.c[a], &d, a, p, periodic) - slow).abs() < 1e-5);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn face_velocity_equals_sampling_at_the_face() {
+        let d = GridDims::new(6, 5, 4, 0.1);
+        let mut v = MacVelocity::zeros(d);
+        v.fill_with(|a, p| (3.0 * p[0] + a as f32).sin() * (5.0 * p[1]).cos() + p[2] * p[2]);
+        for periodic in [[false; 3], [true, false, false], [true, true, true]] {
+            for a in 0..3 {
+                let s = d.face_shape(a);
+                for k in 0..s[2] {
+                    for j in 0..s[1] {
+                        for i in 0..s[0] {
+                            let x = d.face_pos(a, i, j, k);
+                            let exact = sample_velocity(&v, x, periodic);
+                            let got = face_velocity(&v, a, [i, j, k], periodic);
+                            let mut row = Vec::new();
+                            face_velocity_row(&v, a, j, k, periodic, &mut row);
+                            for b in 0..3 {
+                                assert!((got[b] - exact[b]).abs() < 1e-6, "{a} {i} {j} {k} comp {b}");
+                                assert!((row[i][b] - exact[b]).abs() < 1e-6, "row {a} {i} {j} {k} comp {b}");
+                            }
+                        }
+                    }
                 }
             }
         }

@@ -6,5 +6,7 @@ pub mod mac;
 pub mod peskin_delta;
 
 pub use flags::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, InflowProfile, Obstacle};
-pub use interp::{sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8};
+pub use interp::{
+    face_velocity, face_velocity_row, sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8,
+};
 pub use mac::{det_sum, det_sum_range, GridDims, MacVelocity};

@@ -94,3 +94,38 @@ pub(crate) fn copy_into(dst: &mut MacVelocity, src: &MacVelocity) {
             .for_each(|(d, s)| *d = *s);
     }
 }
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::grid::{CellFlags, DomainBoundaries};
+    use std::time::Instant;
+
+    /// Best-of-15 wall time of one semi-Lagrangian and one MacCormack advection of a swirling
+    /// field (`N=64 cargo test --release -p fiberflow-core --lib advection_timings -- --ignored
+    /// --nocapture`): a steadier figure than the full-step bench when tuning the sampler.
+    #[test]
+    #[ignore]
+    fn advection_timings() {
+        let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
+        let dims = GridDims::new(n, n, n, 1.0 / n as f32);
+        let masks = FaceMasks::build(&CellFlags::all_fluid(dims), &DomainBoundaries::closed());
+        let mut vel = MacVelocity::zeros(dims);
+        vel.fill_with(|a, p| (6.0 * p[(a + 1) % 3]).sin() * 0.8 + 0.2 * p[a]);
+        let mut ws = AdvectWorkspace::new(dims);
+        for scheme in [AdvectionScheme::SemiLagrangian, AdvectionScheme::MacCormack] {
+            let mut best = f64::MAX;
+            for _ in 0..15 {
+                let mut v = vel.clone();
+                let t = Instant::now();
+                advect(&mut v, &masks, [false; 3], scheme, 1.0 / n as f32, &mut ws).unwrap();
+                best = best.min(t.elapsed().as_secs_f64() * 1e3);
+            }
+            let faces: usize = (0..3).map(|a| dims.faces(a)).sum();
+            println!(
+                "{scheme:?} {n}³: {best:.2} ms ({:.1} ns/face)",
+                best * 1e6 / faces as f64
+            );
+        }
+    }
+}

@@ -3,13 +3,18 @@
 //! `x* = x − dt·u(x − ½dt·u(x))`. Trilinear sampling never creates new extrema, so the scheme is
 //! stable at any time step; its error is first order with numerical diffusion ∝ dx.
 
-use crate::grid::{sample_face, sample_velocity, FaceMasks, MacVelocity};
+use crate::grid::{face_velocity_row, sample_face, sample_velocity, FaceMasks, MacVelocity};
 use rayon::prelude::*;
 
 /// RK2 backtrace of point `x` through `vel` over `dt` (negative `dt` traces forward).
 #[inline]
 pub fn backtrace(vel: &MacVelocity, x: [f32; 3], dt: f32, periodic: [bool; 3]) -> [f32; 3] {
-    let u1 = sample_velocity(vel, x, periodic);
+    backtrace_from(vel, x, sample_velocity(vel, x, periodic), dt, periodic)
+}
+
+/// [`backtrace`] given the velocity `u1` at `x` (known exactly at a face centre).
+#[inline]
+pub fn backtrace_from(vel: &MacVelocity, x: [f32; 3], u1: [f32; 3], dt: f32, periodic: [bool; 3]) -> [f32; 3] {
     let xm = [
         x[0] - 0.5 * dt * u1[0],
         x[1] - 0.5 * dt * u1[1],
@@ -33,19 +38,23 @@ pub fn advect_field(
         let s = dims.face_shape(axis);
         let qa = &q.c[axis];
         let fixed = &masks.fixed[axis];
-        out.c[axis].par_chunks_mut(s[0]).enumerate().for_each(|(row, o)| {
-            let j = row % s[1];
-            let k = row / s[1];
-            let base = row * s[0];
-            for (i, oi) in o.iter_mut().enumerate() {
-                if fixed[base + i] != 0 {
-                    *oi = qa[base + i];
-                    continue;
+        out.c[axis]
+            .par_chunks_mut(s[0])
+            .enumerate()
+            .for_each_init(Vec::new, |u1, (row, o)| {
+                let j = row % s[1];
+                let k = row / s[1];
+                let base = row * s[0];
+                face_velocity_row(vel, axis, j, k, periodic, u1);
+                for (i, oi) in o.iter_mut().enumerate() {
+                    if fixed[base + i] != 0 {
+                        *oi = qa[base + i];
+                        continue;
+                    }
+                    let x = dims.face_pos(axis, i, j, k);
+                    let xb = backtrace_from(vel, x, u1[i], dt, periodic);
+                    *oi = sample_face(qa, &dims, axis, xb, periodic);
                 }
-                let x = dims.face_pos(axis, i, j, k);
-                let xb = backtrace(vel, x, dt, periodic);
-                *oi = sample_face(qa, &dims, axis, xb, periodic);
-            }
-        });
+            });
     }
 }

@@ -247,19 +247,21 @@ pub fn project(
         let true_residual = |x: &[f64], out: &mut [f32]| residual_from_velocity(vel, fine, scale, null, &means, x, out);
         // A warm start worse than zero (e.g. the pressure of an impulsive projection at a much
         // smaller dt) is dropped: starting from it would only cost accuracy and iterations.
-        if true_residual(x, r) > bnorm * bnorm {
+        let mut rr0 = true_residual(x, r);
+        if rr0 > bnorm * bnorm {
             x.par_iter_mut().for_each(|v| *v = 0.0);
+            rr0 = true_residual(x, r);
         }
         match params.solver {
             PressureSolver::Pcg => {
                 let v = CgVectors { r, d, q, z };
-                pcg::solve(fine, null, x, v, true_residual, bnorm, tol, cap, |r, z, _| {
+                pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, _| {
                     jacobi(fine, r, z);
                 })
             }
             PressureSolver::Mgpcg => {
                 let v = CgVectors { r, d, q, z };
-                pcg::solve(fine, null, x, v, true_residual, bnorm, tol, cap, |r, z, s| {
+                pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, s| {
                     mg.precondition(fine, r, z, s);
                 })
             }
@@ -271,6 +273,7 @@ pub fn project(
                 d,
                 q,
                 true_residual,
+                rr0,
                 bnorm,
                 tol,
                 cap * 20,
@@ -288,15 +291,22 @@ pub fn project(
     Ok(stats)
 }
 
-/// `−scale · Σ_faces u·n` of cell `(i, j, k)` (`n` outward): the right-hand side `b_c`.
+/// Row `(j, k)` of the right-hand side `b_c = −scale · Σ_faces u·n` (`n` outward) into `out`,
+/// for every cell of the row (solid cells included; callers mask them).
 #[inline]
-fn rhs_cell(vel: &MacVelocity, scale: f32, i: usize, j: usize, k: usize) -> f32 {
+fn rhs_row(vel: &MacVelocity, scale: f32, j: usize, k: usize, out: &mut [f32]) {
     let d = vel.dims;
-    let (u, v, w) = (&vel.c[0], &vel.c[1], &vel.c[2]);
-    let flux = (u[d.face(0, i + 1, j, k)] - u[d.face(0, i, j, k)])
-        + (v[d.face(1, i, j + 1, k)] - v[d.face(1, i, j, k)])
-        + (w[d.face(2, i, j, k + 1)] - w[d.face(2, i, j, k)]);
-    -scale * flux
+    let n0 = d.n[0];
+    let u0 = d.face(0, 0, j, k);
+    let (v0, v1) = (d.face(1, 0, j, k), d.face(1, 0, j + 1, k));
+    let (w0, w1) = (d.face(2, 0, j, k), d.face(2, 0, j, k + 1));
+    let u = &vel.c[0][u0..u0 + n0 + 1];
+    let (vl, vh) = (&vel.c[1][v0..v0 + n0], &vel.c[1][v1..v1 + n0]);
+    let (wl, wh) = (&vel.c[2][w0..w0 + n0], &vel.c[2][w1..w1 + n0]);
+    for (i, o) in out[..n0].iter_mut().enumerate() {
+        let flux = (u[i + 1] - u[i]) + (vh[i] - vl[i]) + (wh[i] - wl[i]);
+        *o = -scale * flux;
+    }
 }
 
 /// `out = b − A x` with `b` from the velocity (projected onto the range of `A` by `means`) and
@@ -311,26 +321,37 @@ fn residual_from_velocity(
     out: &mut [f32],
 ) -> f64 {
     let [nx, ny, _] = vel.dims.n;
+    let singular = null.is_singular();
     let partial: Vec<f64> = out
         .par_chunks_mut(nx * ny)
         .enumerate()
-        .map(|(k, o)| {
-            let mut s = 0.0f64;
-            for j in 0..ny {
-                for i in 0..nx {
-                    let c = i + nx * (j + ny * k);
-                    let r = if level.mask[c] & FLUID != 0 {
-                        let b = rhs_cell(vel, scale, i, j, k) as f64 - null.offset(means, level, c);
-                        (b - level.ax64(x, i, j, k)) as f32
-                    } else {
-                        0.0
-                    };
-                    o[i + nx * j] = r;
-                    s += r as f64 * r as f64;
+        .map_init(
+            || (vec![0.0f32; nx], vec![0.0f64; nx]),
+            |(b, ax), (k, o)| {
+                let mut s = 0.0f64;
+                for j in 0..ny {
+                    rhs_row(vel, scale, j, k, b);
+                    level.row_ax64(x, j, k, ax);
+                    let base = nx * (j + ny * k);
+                    let m = &level.mask[base..base + nx];
+                    for i in 0..nx {
+                        let r = if m[i] & FLUID != 0 {
+                            let off = if singular {
+                                null.offset(means, level, base + i)
+                            } else {
+                                0.0
+                            };
+                            (b[i] as f64 - off - ax[i]) as f32
+                        } else {
+                            0.0
+                        };
+                        o[i + nx * j] = r;
+                        s += r as f64 * r as f64;
+                    }
                 }
-            }
-            s
-        })
+                s
+            },
+        )
         .collect();
     partial.iter().sum()
 }
@@ -339,23 +360,21 @@ fn residual_from_velocity(
 fn divergence_rhs(vel: &MacVelocity, level: &Level, scale: f32, b: &mut [f32]) {
     let [nx, ny, _] = vel.dims.n;
     b.par_chunks_mut(nx * ny).enumerate().for_each(|(k, out)| {
-        for j in 0..ny {
-            for i in 0..nx {
-                let c = i + nx * (j + ny * k);
-                out[i + nx * j] = if level.mask[c] & FLUID != 0 {
-                    rhs_cell(vel, scale, i, j, k)
-                } else {
-                    0.0
-                };
+        for (j, row) in out.chunks_exact_mut(nx).enumerate() {
+            rhs_row(vel, scale, j, k, row);
+            let base = nx * (j + ny * k);
+            for (o, &m) in row.iter_mut().zip(&level.mask[base..base + nx]) {
+                if m & FLUID == 0 {
+                    *o = 0.0;
+                }
             }
         }
     });
 }
 
-/// `u −= k·(p_hi − p_lo)` on every non-fixed face (`k = dt/(ρ dx)`); ghosts outside an open face
-/// hold 0 Pa, periodic axes wrap.
 /// `u −= k·(p_hi − p_lo)` on every non-fixed face (`k = dt/(ρ·dx)` for a pressure in Pa); outside an
-/// open face the pressure is 0, periodic axes wrap.
+/// open face the pressure is 0, periodic axes wrap. Row by row: a face row's two cell rows are
+/// found once, so the inner loop is a plain difference.
 pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
     vel: &mut MacVelocity,
     p: &[T],
@@ -366,6 +385,7 @@ pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
     let d = vel.dims;
     let n = d.n;
     let periodic = bc.periodic_axes();
+    let cell_row = |j: usize, kk: usize| &p[d.cell(0, j, kk)..d.cell(0, j, kk) + n[0]];
     for axis in 0..3 {
         let s = d.face_shape(axis);
         let fixed = &masks.fixed[axis];
@@ -376,33 +396,67 @@ pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
             .for_each(|(row, (out, fx))| {
                 let j = row % s[1];
                 let kk = row / s[1];
-                for i in 0..s[0] {
-                    if fx[i] != 0 {
-                        continue;
+                let update = |o: &mut f32, p_lo: f64, p_hi: f64| *o = (*o as f64 - k * (p_hi - p_lo)) as f32;
+                if axis == 0 {
+                    let pr = cell_row(j, kk);
+                    let n0 = n[0];
+                    let wrap = periodic[0];
+                    for i in 0..s[0] {
+                        if fx[i] != 0 {
+                            continue;
+                        }
+                        let p_lo = if i > 0 {
+                            pr[i - 1].into()
+                        } else if wrap {
+                            pr[n0 - 1].into()
+                        } else {
+                            0.0
+                        };
+                        let p_hi = if i < n0 {
+                            pr[i].into()
+                        } else if wrap {
+                            pr[0].into()
+                        } else {
+                            0.0
+                        };
+                        update(&mut out[i], p_lo, p_hi);
                     }
-                    let idx = [i, j, kk];
-                    let f = idx[axis];
-                    let cell = |c: [usize; 3]| -> f64 { p[d.cell(c[0], c[1], c[2])].into() };
-                    let mut lo = idx;
-                    let mut hi = idx;
-                    let p_lo = if f > 0 {
-                        lo[axis] = f - 1;
-                        cell(lo)
+                } else {
+                    // Face index `f` along `axis`: between cell rows f−1 and f.
+                    let f = if axis == 1 { j } else { kk };
+                    let at = |g: usize| if axis == 1 { cell_row(g, kk) } else { cell_row(j, g) };
+                    let lo = if f > 0 {
+                        Some(at(f - 1))
                     } else if periodic[axis] {
-                        lo[axis] = n[axis] - 1;
-                        cell(lo)
+                        Some(at(n[axis] - 1))
                     } else {
-                        0.0
+                        None
                     };
-                    let p_hi = if f < n[axis] {
-                        cell(hi)
+                    let hi = if f < n[axis] {
+                        Some(at(f))
                     } else if periodic[axis] {
-                        hi[axis] = 0;
-                        cell(hi)
+                        Some(at(0))
                     } else {
-                        0.0
+                        None
                     };
-                    out[i] = (out[i] as f64 - k * (p_hi - p_lo)) as f32;
+                    match (lo, hi) {
+                        (Some(lo), Some(hi)) => {
+                            for i in 0..s[0] {
+                                if fx[i] == 0 {
+                                    update(&mut out[i], lo[i].into(), hi[i].into());
+                                }
+                            }
+                        }
+                        _ => {
+                            for i in 0..s[0] {
+                                if fx[i] == 0 {
+                                    let p_lo = lo.map_or(0.0, |r| r[i].into());
+                                    let p_hi = hi.map_or(0.0, |r| r[i].into());
+                                    update(&mut out[i], p_lo, p_hi);
+                                }
+                            }
+                        }
+                    }
                 }
             });
     }
@@ -412,22 +466,23 @@ pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
 pub fn max_divergence(vel: &MacVelocity, flags: &CellFlags) -> f64 {
     let d = vel.dims;
     let inv = 1.0 / d.dx as f64;
+    let [nx, ny, _] = d.n;
     (0..d.nz())
         .into_par_iter()
-        .map(|k| {
-            let mut m = 0.0f64;
-            for j in 0..d.ny() {
-                for i in 0..d.nx() {
-                    if flags.is_solid(i, j, k) {
-                        continue;
+        .map_init(
+            || vec![0.0f32; nx],
+            |row, k| {
+                let mut m = 0.0f64;
+                for j in 0..ny {
+                    rhs_row(vel, -1.0, j, k, row);
+                    for (i, &div) in row.iter().enumerate() {
+                        if !flags.is_solid(i, j, k) {
+                            m = m.max((div as f64 * inv).abs());
+                        }
                     }
-                    let div = (vel.c[0][d.face(0, i + 1, j, k)] - vel.c[0][d.face(0, i, j, k)]) as f64
-                        + (vel.c[1][d.face(1, i, j + 1, k)] - vel.c[1][d.face(1, i, j, k)]) as f64
-                        + (vel.c[2][d.face(2, i, j, k + 1)] - vel.c[2][d.face(2, i, j, k)]) as f64;
-                    m = m.max((div * inv).abs());
                 }
-            }
-            m
-        })
+                m
+            },
+        )
         .reduce(|| 0.0, f64::max)
 }

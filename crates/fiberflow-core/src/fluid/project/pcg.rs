@@ -24,7 +24,8 @@ pub(crate) struct CgVectors<'a> {
 }
 
 /// Solve `A x = b` from the warm start `x` to `‖b − A x‖ ≤ tol·‖b‖` (`bnorm = ‖b‖ > 0`).
-/// `true_residual(x, r)` writes `r = b − A x` (in f64 from `x`) and returns `‖r‖²`.
+/// `true_residual(x, r)` writes `r = b − A x` (in f64 from `x`) and returns `‖r‖²`; on entry `r`
+/// already holds the residual of the warm start and `rr0` its squared norm.
 /// `precond(r, z, scratch)` writes `z ≈ A⁻¹ r` (a fixed SPD linear map) and may use `scratch`;
 /// it returns nothing, `z·r` is computed here.
 #[allow(clippy::too_many_arguments)]
@@ -34,6 +35,7 @@ pub(crate) fn solve(
     x: &mut [f64],
     v: CgVectors<'_>,
     true_residual: impl Fn(&[f64], &mut [f32]) -> f64,
+    rr0: f64,
     bnorm: f64,
     tol: f64,
     max_iterations: usize,
@@ -41,7 +43,7 @@ pub(crate) fn solve(
 ) -> SolveStats {
     let CgVectors { r, d, q, z } = v;
     let target = tol * bnorm;
-    let mut rr = true_residual(x, r);
+    let mut rr = rr0;
     let mut iterations = 0usize;
     if rr.sqrt() <= target {
         return SolveStats {

@@ -518,6 +518,37 @@ impl Level {
         s
     }
 
+    /// Row `(j, k)` of `A x` for the f64 iterate into `out` (the row's `n0` values): the general
+    /// per-cell logic at the row ends and on rows with closed faces, a branch-free loop inside
+    /// rows whose interior cells have all six faces open and four neighbour rows.
+    pub fn row_ax64(&self, x: &[f64], j: usize, k: usize, out: &mut [f64]) {
+        let n0 = self.n[0];
+        let nbrs = self.nbr_rows(j, k);
+        let full = n0 > 2 && self.full_row[j + self.n[1] * k] != 0 && nbrs.iter().all(Option::is_some);
+        if !full {
+            for (i, o) in out.iter_mut().enumerate().take(n0) {
+                *o = self.ax64(x, i, j, k);
+            }
+            return;
+        }
+        out[0] = self.ax64(x, 0, j, k);
+        out[n0 - 1] = self.ax64(x, n0 - 1, j, k);
+        let base = n0 * (j + self.n[1] * k);
+        let row = &x[base..base + n0];
+        let [ym, yp, zm, zp] = nbrs.map(|o| {
+            let b = o.unwrap_or(0);
+            &x[b + 1..b + n0 - 1]
+        });
+        let (l, c, r) = (&row[..n0 - 2], &row[1..n0 - 1], &row[2..]);
+        let [cx, cy, cz] = self.c.map(f64::from);
+        for (i, o) in out[1..n0 - 1].iter_mut().enumerate() {
+            let xc = c[i];
+            *o = cx * ((xc - l[i]) + (xc - r[i]))
+                + cy * ((xc - ym[i]) + (xc - yp[i]))
+                + cz * ((xc - zm[i]) + (xc - zp[i]));
+        }
+    }
+
     /// One symmetric-order pair: `forward` = red then black, else black then red.
     pub fn sweep_pair(&self, x: &mut [f32], b: &[f32], forward: bool, omega: f32) {
         let (a, bcol) = if forward { (0, 1) } else { (1, 0) };

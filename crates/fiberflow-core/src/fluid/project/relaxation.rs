@@ -9,7 +9,8 @@ use super::poisson::{Level, NullSpace};
 use super::SolveStats;
 use rayon::prelude::*;
 
-/// Iterate from the warm start `x` until `‖b − A x‖ ≤ tol·‖b‖` or `max_iterations` sweeps.
+/// Iterate from the warm start `x` until `‖b − A x‖ ≤ tol·‖b‖` or `max_iterations` sweeps; on
+/// entry `r` holds the warm start's residual and `rr0` its squared norm.
 ///
 /// Defect-correction form, so that f32 sweeps reach tolerances near f32 round-off: with the
 /// residual `r = b − A x` (from the f64 iterate), sweep `A e = r` from `e = 0` until its residual
@@ -24,13 +25,14 @@ pub(crate) fn solve(
     e: &mut [f32],
     scratch: &mut [f32],
     true_residual: impl Fn(&[f64], &mut [f32]) -> f64,
+    rr0: f64,
     bnorm: f64,
     tol: f64,
     max_iterations: usize,
     omega: f32,
 ) -> SolveStats {
     let target = tol * bnorm;
-    let mut rr = true_residual(x, r);
+    let mut rr = rr0;
     let mut iterations = 0;
     while rr.sqrt() > target && iterations < max_iterations {
         let inner_target = target.max(1e-3 * rr.sqrt());
