@@ -78,6 +78,8 @@ impl ViscosityWorkspace {
 
 const UNKNOWN: u8 = 1 << 6;
 const HAS_RHS: u8 = 1 << 7;
+/// An unknown face whose six neighbours are all unknowns.
+const FULL: u8 = UNKNOWN | 63;
 
 /// What a neighbour contributes.
 enum Nbr {
@@ -226,7 +228,36 @@ fn apply(
             let oy = [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)];
             let oz = [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)];
             let mut dot = 0.0f64;
+            // A row whose interior faces are all unknowns with six unknown neighbours (the common
+            // case) takes a branch-free, vectorizable loop; its two end faces the general one.
+            let n0 = s[0];
+            // (On a periodic x-axis the u row's last unknown face wraps to face 0: general path.)
+            let interior_full = n0 > 2 && len[0] == n0 && mask[base + 1..base + n0 - 1].iter().all(|&m| m == FULL);
+            if interior_full {
+                let row = |off: isize| {
+                    let start = (base as isize + off) as usize;
+                    &x[start + 1..start + n0 - 1]
+                };
+                let (l, c, r) = (
+                    &x[base..base + n0 - 2],
+                    &x[base + 1..base + n0 - 1],
+                    &x[base + 2..base + n0],
+                );
+                let (ym, yp, zm, zp) = (row(oy[0]), row(oy[1]), row(oz[0]), row(oz[1]));
+                let dg = 1.0 + alpha * 6.0;
+                let oo = &mut o[1..n0 - 1];
+                for i in 0..n0 - 2 {
+                    let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
+                    oo[i] = dg * c[i] - alpha * sum;
+                }
+                for i in 0..n0 - 2 {
+                    dot += c[i] as f64 * oo[i] as f64;
+                }
+            }
             for (i, oi) in o.iter_mut().enumerate() {
+                if interior_full && i > 0 && i + 1 < n0 {
+                    continue;
+                }
                 let f = base + i;
                 let m = mask[f];
                 if m & UNKNOWN == 0 {
@@ -323,7 +354,9 @@ pub fn diffuse(
         let r = &mut scratch.tmp1.c[a];
         let d = &mut scratch.tmp2.c[a];
         let q = &mut scratch.src.c[a];
-        let inv_diag = |f: usize| 1.0 / (1.0 + alpha * diag[f] as f32);
+        // 1/(1 + α·D) for every D (at most 2 per side, 12 in all).
+        let inv_tab: [f32; 13] = std::array::from_fn(|dd| 1.0 / (1.0 + alpha * dd as f32));
+        let inv_diag = |f: usize| inv_tab[diag[f] as usize];
         // q = b = u* + α R on unknown faces (0 elsewhere).
         q.par_iter_mut()
             .zip(x.par_iter())
