@@ -55,15 +55,19 @@ pub struct ViscosityWorkspace {
     bc: Option<DomainBoundaries>,
 }
 
-/// The boundary part of one face's right-hand side.
+/// The boundary part of one face's right-hand side (8 bytes).
 #[derive(Debug, Clone, Copy)]
 struct BoundaryRhs {
+    /// Flat face index in bits 0..30; bit 30 (31): the face below (above) along the component's
+    /// own axis is a fixed face whose value enters the right-hand side.
     face: u32,
-    /// Fixed neighbour faces along the component's own axis (`u32::MAX`: none).
-    known: [u32; 2],
     /// `Σ 2·u_wall` over the no-slip walls half a cell away.
     ghost: f32,
 }
+
+const KNOWN_LO: u32 = 1 << 30;
+const KNOWN_HI: u32 = 1 << 31;
+const FACE_BITS: u32 = KNOWN_LO - 1;
 
 impl ViscosityWorkspace {
     pub fn bytes(&self) -> usize {
@@ -134,6 +138,7 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
         let mut mask = vec![0u8; dims.faces(a)];
         let mut diag = vec![0u8; dims.faces(a)];
         let mut rhs = Vec::new();
+        let len = [0, 1, 2].map(|b| if bc.periodic(b) { dims.n[b] } else { s[b] });
         for k in 0..s[2] {
             for j in 0..s[1] {
                 for i in 0..s[0] {
@@ -144,9 +149,12 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
                         continue;
                     }
                     let (mut m, mut d) = (UNKNOWN, 0u8);
+                    assert!(
+                        f < FACE_BITS as usize,
+                        "viscosity: grid too large for the boundary table"
+                    );
                     let mut entry = BoundaryRhs {
                         face: f as u32,
-                        known: [u32::MAX; 2],
                         ghost: 0.0,
                     };
                     for dir in 0..6 {
@@ -158,7 +166,9 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
                             Nbr::Known(n) => {
                                 m |= HAS_RHS;
                                 d += 1;
-                                entry.known[dir % 2] = n as u32;
+                                // Known faces lie along the own axis (wrapping when periodic).
+                                debug_assert_eq!(n as isize, f as isize + nbr_offset(s, len, idx, dir));
+                                entry.face |= if dir % 2 == 0 { KNOWN_LO } else { KNOWN_HI };
                             }
                             Nbr::Ghost { wall } => {
                                 m |= HAS_RHS;
@@ -351,6 +361,7 @@ pub fn diffuse(
         let (mask, diag) = (&ws.mask[a], &ws.diag[a]);
         let x = &mut vel.c[a];
         let n = x.len();
+        let s = dims.face_shape(a);
         let r = &mut scratch.tmp1.c[a];
         let d = &mut scratch.tmp2.c[a];
         let q = &mut scratch.src.c[a];
@@ -362,14 +373,17 @@ pub fn diffuse(
             .zip(x.par_iter())
             .zip(mask.par_iter())
             .for_each(|((q, &x), &m)| *q = if m & UNKNOWN != 0 { x } else { 0.0 });
+        let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
         for e in &ws.rhs[a] {
+            let f = (e.face & FACE_BITS) as usize;
+            let idx = [f % s[0], (f / s[0]) % s[1], f / (s[0] * s[1])];
             let mut add = e.ghost;
-            for &kn in &e.known {
-                if kn != u32::MAX {
-                    add += x[kn as usize];
+            for (bit, dir) in [(KNOWN_LO, 2 * a), (KNOWN_HI, 2 * a + 1)] {
+                if e.face & bit != 0 {
+                    add += x[(f as isize + nbr_offset(s, len, idx, dir)) as usize];
                 }
             }
-            q[e.face as usize] += alpha * add;
+            q[f] += alpha * add;
         }
         // r = b − A x, d = z = r/D; sums ‖b‖², r·z, ‖r‖².
         apply(&dims, periodic, a, mask, diag, alpha, x, r);

@@ -250,44 +250,51 @@ fn restrict(axes: &[Axis; 3], fine: &Level, res: &[f32], coarse: &Level, planes:
     let [c0, c1, _] = coarse.n;
     let plane = c0 * c1;
     let planes = &mut planes[..plane * n2];
-    planes.par_chunks_mut(plane).enumerate().for_each(|(k, out)| {
-        let slab = &res[n0 * n1 * k..n0 * n1 * (k + 1)];
-        for (jc, orow) in out.chunks_exact_mut(c0).enumerate() {
-            orow.fill(0.0);
-            for &(fj, wy) in &axes[1].r[jc] {
-                if wy == 0.0 {
+    planes
+        .par_chunks_mut(plane)
+        .with_min_len(coarse.min_slabs())
+        .enumerate()
+        .for_each(|(k, out)| {
+            let slab = &res[n0 * n1 * k..n0 * n1 * (k + 1)];
+            for (jc, orow) in out.chunks_exact_mut(c0).enumerate() {
+                orow.fill(0.0);
+                for &(fj, wy) in &axes[1].r[jc] {
+                    if wy == 0.0 {
+                        continue;
+                    }
+                    let row = &slab[n0 * fj as usize..n0 * (fj as usize + 1)];
+                    for (o, rx) in orow.iter_mut().zip(&axes[0].r) {
+                        let sx = rx[0].1 * row[rx[0].0 as usize]
+                            + rx[1].1 * row[rx[1].0 as usize]
+                            + rx[2].1 * row[rx[2].0 as usize]
+                            + rx[3].1 * row[rx[3].0 as usize];
+                        *o += wy * sx;
+                    }
+                }
+            }
+        });
+    let planes = &*planes;
+    bc.par_chunks_mut(plane)
+        .with_min_len(coarse.min_slabs())
+        .enumerate()
+        .for_each(|(kc, out)| {
+            out.fill(0.0);
+            for &(fk, wz) in &axes[2].r[kc] {
+                if wz == 0.0 {
                     continue;
                 }
-                let row = &slab[n0 * fj as usize..n0 * (fj as usize + 1)];
-                for (o, rx) in orow.iter_mut().zip(&axes[0].r) {
-                    let sx = rx[0].1 * row[rx[0].0 as usize]
-                        + rx[1].1 * row[rx[1].0 as usize]
-                        + rx[2].1 * row[rx[2].0 as usize]
-                        + rx[3].1 * row[rx[3].0 as usize];
-                    *o += wy * sx;
+                let src = &planes[plane * fk as usize..plane * (fk as usize + 1)];
+                for (o, &v) in out.iter_mut().zip(src) {
+                    *o += wz * v;
                 }
             }
-        }
-    });
-    let planes = &*planes;
-    bc.par_chunks_mut(plane).enumerate().for_each(|(kc, out)| {
-        out.fill(0.0);
-        for &(fk, wz) in &axes[2].r[kc] {
-            if wz == 0.0 {
-                continue;
+            let m = &coarse.mask[plane * kc..plane * (kc + 1)];
+            for (o, &m) in out.iter_mut().zip(m) {
+                if m & FLUID == 0 {
+                    *o = 0.0;
+                }
             }
-            let src = &planes[plane * fk as usize..plane * (fk as usize + 1)];
-            for (o, &v) in out.iter_mut().zip(src) {
-                *o += wz * v;
-            }
-        }
-        let m = &coarse.mask[plane * kc..plane * (kc + 1)];
-        for (o, &m) in out.iter_mut().zip(m) {
-            if m & FLUID == 0 {
-                *o = 0.0;
-            }
-        }
-    });
+        });
 }
 
 /// `x += P xc` on fluid cells: per fine row, the coarse rows are first interpolated in y and z
@@ -297,6 +304,7 @@ fn prolong_add(axes: &[Axis; 3], fine: &Level, xc: &[f32], coarse: &Level, rows:
     let [c0, c1, _] = coarse.n;
     x.par_chunks_mut(n0 * n1)
         .zip(rows.par_chunks_mut(c0))
+        .with_min_len(coarse.min_slabs())
         .enumerate()
         .for_each(|(k, (out, tmp))| {
             let pz = &axes[2].p[k];
@@ -359,6 +367,11 @@ mod timing {
     #[test]
     #[ignore]
     fn kernel_timings() {
+        // Inside the pool, as `Simulation::step` runs: no injection hand-off per parallel loop.
+        rayon::scope(|_| kernel_timings_in_pool());
+    }
+
+    fn kernel_timings_in_pool() {
         let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
         let dims = GridDims::new(n, n, n, 1.0);
         let flags = CellFlags::all_fluid(dims);

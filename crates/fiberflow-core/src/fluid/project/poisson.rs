@@ -25,6 +25,8 @@ use rayon::prelude::*;
 pub(crate) const FLUID: u8 = 1 << 6;
 /// The six open-face bits.
 pub(crate) const FACES: u8 = 63;
+/// Levels with fewer cells than this are smoothed, restricted and prolonged on one thread.
+pub(crate) const SERIAL_CELLS: usize = 16 * 16 * 16;
 /// Entries per chunk of the deterministic flat reductions.
 pub(crate) const CHUNK: usize = 16384;
 
@@ -185,6 +187,16 @@ impl Level {
     pub fn slab(&self) -> usize {
         self.n[0] * self.n[1]
     }
+    /// Minimum slabs per parallel task: coarse levels below [`SERIAL_CELLS`] run as one task on
+    /// the calling thread (their work is smaller than the cost of handing it to another thread).
+    #[inline]
+    pub fn min_slabs(&self) -> usize {
+        if self.cells() < SERIAL_CELLS {
+            usize::MAX
+        } else {
+            1
+        }
+    }
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.mask.capacity() + self.full_row.capacity() + 4 * self.zeros.capacity()
@@ -332,6 +344,7 @@ impl Level {
         let (n0, n1) = (self.n[0], self.n[1]);
         let partial: Vec<f64> = out
             .par_chunks_mut(self.slab())
+            .with_min_len(self.min_slabs())
             .enumerate()
             .map(|(k, o)| {
                 let mut s = 0.0f64;
@@ -352,6 +365,7 @@ impl Level {
         let (n0, n1) = (self.n[0], self.n[1]);
         let partial: Vec<f64> = out
             .par_chunks_mut(self.slab())
+            .with_min_len(self.min_slabs())
             .enumerate()
             .map(|(k, o)| {
                 let mut s = 0.0f64;
@@ -377,19 +391,22 @@ impl Level {
         if zero_start {
             // x = 0 everywhere, then the colour's cells get b/diag (Gauss–Seidel from zero).
             let inv = &self.inv_diag;
-            x.par_chunks_mut(self.slab()).enumerate().for_each(|(k, o)| {
-                for j in 0..n1 {
-                    let base = n0 * (j + n1 * k);
-                    for i in 0..n0 {
-                        let m = self.mask[base + i];
-                        o[n0 * j + i] = if (i + j + k) % 2 == color {
-                            omega * b[base + i] * inv[(m & FACES) as usize]
-                        } else {
-                            0.0
-                        };
+            x.par_chunks_mut(self.slab())
+                .with_min_len(self.min_slabs())
+                .enumerate()
+                .for_each(|(k, o)| {
+                    for j in 0..n1 {
+                        let base = n0 * (j + n1 * k);
+                        for i in 0..n0 {
+                            let m = self.mask[base + i];
+                            o[n0 * j + i] = if (i + j + k) % 2 == color {
+                                omega * b[base + i] * inv[(m & FACES) as usize]
+                            } else {
+                                0.0
+                            };
+                        }
                     }
-                }
-            });
+                });
             return;
         }
         let ptr = SharedMut(x.as_mut_ptr());
@@ -403,7 +420,10 @@ impl Level {
             // those within this slab are visited in a fixed order, slab nz−1 runs alone).
             unsafe { self.sweep_slab(ptr, b, k, color, omega) }
         };
-        (0..par_slabs).into_par_iter().for_each(run);
+        (0..par_slabs)
+            .into_par_iter()
+            .with_min_len(self.min_slabs())
+            .for_each(run);
         if split {
             run(n2 - 1);
         }
