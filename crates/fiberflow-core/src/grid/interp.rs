@@ -182,6 +182,115 @@ fn sample_velocity_impl(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> 
     out
 }
 
+/// A velocity sampler set up once per stage: with no periodic axis and at least two cells along
+/// every axis (the common case) it takes a lean path whose eight corners are a base index plus
+/// constant strides, with every table (strides, clamps, `1/dx`) precomputed; otherwise it defers
+/// to [`sample_velocity`]. Both give the same trilinear interpolation.
+#[derive(Clone, Copy)]
+pub struct VelocitySampler<'a> {
+    vel: &'a MacVelocity,
+    periodic: [bool; 3],
+    fast: bool,
+    inv_dx: f32,
+    /// Per axis: largest face coordinate `n` and largest cell-centre coordinate `n − 1`.
+    face_max: [f32; 3],
+    centre_max: [f32; 3],
+    n: [usize; 3],
+}
+
+impl<'a> VelocitySampler<'a> {
+    pub fn new(vel: &'a MacVelocity, periodic: [bool; 3]) -> Self {
+        let d = vel.dims;
+        for a in 0..3 {
+            assert_eq!(vel.c[a].len(), d.faces(a), "VelocitySampler: component {a} length");
+        }
+        Self {
+            vel,
+            periodic,
+            fast: periodic == [false; 3] && d.n.iter().all(|&n| n >= 2),
+            inv_dx: 1.0 / d.dx,
+            face_max: d.n.map(|n| n as f32),
+            centre_max: d.n.map(|n| (n - 1) as f32),
+            n: d.n,
+        }
+    }
+
+    /// The velocity (m/s) at `x` (m).
+    #[inline(always)]
+    pub fn sample(&self, x: [f32; 3]) -> [f32; 3] {
+        if !self.fast {
+            return sample_velocity(self.vel, x, self.periodic);
+        }
+        #[inline(always)]
+        fn coord(g: f32, max: f32, imax: f32) -> (usize, f32) {
+            // Written as selects so that they compile to single maxss/minss (NaN fails the
+            // comparison and lands on 0). The clamped value is finite and small, so the unchecked
+            // conversion is exact; for g ≥ 0, trunc(min(g, imax)) = min(⌊g⌋, imax).
+            let g = if g > 0.0 { g } else { 0.0 };
+            let g = if g < max { g } else { max };
+            let gi = if g < imax { g } else { imax };
+            let i = unsafe { gi.to_int_unchecked::<i32>() };
+            (i as usize, g - i as f32)
+        }
+        let [n0, n1, _] = self.n;
+        let mut fi = [0usize; 3];
+        let mut ft = [0.0f32; 3];
+        let mut ci = [0usize; 3];
+        let mut ct = [0.0f32; 3];
+        for b in 0..3 {
+            let g = x[b] * self.inv_dx;
+            (fi[b], ft[b]) = coord(g, self.face_max[b], self.centre_max[b]);
+            (ci[b], ct[b]) = coord(g - 0.5, self.centre_max[b], self.centre_max[b] - 1.0);
+        }
+        #[inline(always)]
+        fn tri(f: &[f32], base: usize, sx: usize, sxy: usize, t: [f32; 3]) -> f32 {
+            debug_assert!(base + 1 + sx + sxy < f.len());
+            // SAFETY: every coordinate was clamped so that `base + 1 + sx + sxy` is the last
+            // corner and lies inside the component (checked against the grid in `new`).
+            let at = |q: usize| unsafe { *f.get_unchecked(q) };
+            let lerp = |q: usize| {
+                let a = at(q);
+                a + t[0] * (at(q + 1) - a)
+            };
+            let (p01, p10) = (base + sx, base + sxy);
+            let p11 = p10 + sx;
+            let y0 = {
+                let a = lerp(base);
+                a + t[1] * (lerp(p01) - a)
+            };
+            let y1 = {
+                let a = lerp(p10);
+                a + t[1] * (lerp(p11) - a)
+            };
+            y0 + t[2] * (y1 - y0)
+        }
+        let c = &self.vel.c;
+        let (su, sv, sw) = (n0 + 1, n0, n0);
+        let u = tri(
+            &c[0],
+            fi[0] + su * (ci[1] + n1 * ci[2]),
+            su,
+            su * n1,
+            [ft[0], ct[1], ct[2]],
+        );
+        let v = tri(
+            &c[1],
+            ci[0] + sv * (fi[1] + (n1 + 1) * ci[2]),
+            sv,
+            sv * (n1 + 1),
+            [ct[0], ft[1], ct[2]],
+        );
+        let w = tri(
+            &c[2],
+            ci[0] + sw * (ci[1] + n1 * fi[2]),
+            sw,
+            sw * n1,
+            [ct[0], ct[1], ft[2]],
+        );
+        [u, v, w]
+    }
+}
+
 /// The velocity at the centre of face `idx` of component `axis` — what [`sample_velocity`] gives
 /// there, computed from the face grid directly: the face's own value, and for each other
 /// component `b` the mean of the four `b`-faces around it (indices `idx[axis]−1, idx[axis]` along
@@ -320,6 +429,36 @@ mod tests {
                         fast[a]
                     );
                     assert!((sample_face(&v.c[a], &d, a, p, periodic) - slow).abs() < 1e-5);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn velocity_sampler_equals_sample_velocity() {
+        for dims in [GridDims::new(7, 5, 4, 0.1), GridDims::new(6, 5, 1, 0.1)] {
+            let mut v = MacVelocity::zeros(dims);
+            v.fill_with(|a, p| (3.0 * p[0] + a as f32).sin() * (5.0 * p[1]).cos() + p[2] * p[2]);
+            for periodic in [[false; 3], [true, false, true]] {
+                let s = VelocitySampler::new(&v, periodic);
+                for &p in &[
+                    [0.23f32, 0.31, 0.17],
+                    [-0.05, 0.57, 0.26],
+                    [0.71, 0.04, 0.45],
+                    [0.695, 0.25, 0.39],
+                    [0.0, 0.0, 0.0],
+                    [0.7, 0.5, 0.4],
+                    [f32::NAN, 0.2, 0.1],
+                ] {
+                    let (a, b) = (s.sample(p), sample_velocity(&v, p, periodic));
+                    for c in 0..3 {
+                        assert!(
+                            (a[c] - b[c]).abs() < 1e-6,
+                            "{p:?} {periodic:?} comp {c}: {} vs {}",
+                            a[c],
+                            b[c]
+                        );
+                    }
                 }
             }
         }

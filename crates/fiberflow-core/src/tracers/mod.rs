@@ -272,25 +272,25 @@ impl TracerSet {
     }
 }
 
-use crate::grid::sample_velocity;
+use crate::grid::{sample_velocity, VelocitySampler};
 
 #[inline]
 fn axpy(x: [f32; 3], h: f32, k: [f32; 3]) -> [f32; 3] {
     [x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2]]
 }
 
-/// One Runge–Kutta step of a point through `vel` (no wrapping, no respawn).
+/// One Runge–Kutta step of a point through the sampled velocity (no wrapping, no respawn).
 #[inline]
-pub fn rk_step(vel: &MacVelocity, x: [f32; 3], dt: f32, periodic: [bool; 3], method: TracerIntegrator) -> [f32; 3] {
-    let k1 = sample_velocity(vel, x, periodic);
+pub fn rk_step(vel: &VelocitySampler, x: [f32; 3], dt: f32, method: TracerIntegrator) -> [f32; 3] {
+    let k1 = vel.sample(x);
     match method {
         TracerIntegrator::Rk2 => {
-            let k2 = sample_velocity(vel, axpy(x, 0.5 * dt, k1), periodic);
+            let k2 = vel.sample(axpy(x, 0.5 * dt, k1));
             axpy(x, dt, k2)
         }
         TracerIntegrator::Rk3 => {
-            let k2 = sample_velocity(vel, axpy(x, 0.5 * dt, k1), periodic);
-            let k3 = sample_velocity(vel, axpy(x, 0.75 * dt, k2), periodic);
+            let k2 = vel.sample(axpy(x, 0.5 * dt, k1));
+            let k3 = vel.sample(axpy(x, 0.75 * dt, k2));
             let h = dt / 9.0;
             [
                 x[0] + h * (2.0 * k1[0] + 3.0 * k2[0] + 4.0 * k3[0]),
@@ -318,6 +318,7 @@ pub fn advance(
         *set = TracerSet::seeded(params.count, params.seed, &params.source, &dom);
     }
     let periodic = dom.periodic();
+    let sampler = VelocitySampler::new(vel, periodic);
     let ext = flags.dims.extent();
     const CHUNK: usize = 2048;
     // 1. Move every tracer; mark the lost ones with a NaN speed.
@@ -329,7 +330,7 @@ pub fn advance(
             let mut lost = 0usize;
             for (p, s) in ps.iter_mut().zip(ss.iter_mut()) {
                 let x0 = *p;
-                let mut x = rk_step(vel, x0, dt, periodic, params.integrator);
+                let mut x = rk_step(&sampler, x0, dt, params.integrator);
                 let dist2: f32 = (0..3).map(|a| (x[a] - x0[a]) * (x[a] - x0[a])).sum();
                 for a in 0..3 {
                     if periodic[a] {
@@ -403,4 +404,44 @@ pub fn sort_by_cell(set: &mut TracerSet, flags: &CellFlags) {
     set.pos = order.par_iter().map(|&(_, i)| set.pos[i as usize]).collect();
     set.speed = order.par_iter().map(|&(_, i)| set.speed[i as usize]).collect();
     set.ids = order.par_iter().map(|&(_, i)| set.ids[i as usize]).collect();
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::grid::GridDims;
+    use std::time::Instant;
+
+    /// Best-of-15 wall time of one `advance` of 100 000 tracers through a swirling 64³ field,
+    /// inside the pool as in a step (`cargo test --release -p fiberflow-core --lib
+    /// tracer_timings -- --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn tracer_timings() {
+        rayon::scope(|_| {
+            let n = 64;
+            let dims = GridDims::new(n, n, n, 1.0 / n as f32);
+            let flags = CellFlags::all_fluid(dims);
+            let bc = DomainBoundaries::closed();
+            let mut vel = MacVelocity::zeros(dims);
+            vel.fill_with(|a, p| (6.0 * p[(a + 1) % 3]).sin() * 0.3);
+            for integrator in [TracerIntegrator::Rk2, TracerIntegrator::Rk3] {
+                let params = TracerParams {
+                    count: 100_000,
+                    integrator,
+                    ..Default::default()
+                };
+                let mut set = TracerSet::default();
+                advance(&mut set, &params, &vel, &flags, &bc, 1.0 / 64.0);
+                sort_by_cell(&mut set, &flags);
+                let mut best = f64::MAX;
+                for _ in 0..15 {
+                    let t = Instant::now();
+                    advance(&mut set, &params, &vel, &flags, &bc, 1.0 / 64.0);
+                    best = best.min(t.elapsed().as_secs_f64() * 1e3);
+                }
+                println!("{integrator:?}: {best:.2} ms, {:.1} ns/tracer", best * 1e6 / 1e5);
+            }
+        });
+    }
 }

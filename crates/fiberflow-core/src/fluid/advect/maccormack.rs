@@ -7,7 +7,7 @@
 //! the backtraced point, which prevents new extrema and keeps the scheme stable.
 
 use super::semi_lagrangian::{advect_field, backtrace};
-use crate::grid::{trilinear_stencil, FaceMasks, MacVelocity};
+use crate::grid::{trilinear_stencil, FaceMasks, MacVelocity, VelocitySampler};
 use rayon::prelude::*;
 
 /// MacCormack step: `out` gets the corrected, clamped advection of `src` by itself.
@@ -66,6 +66,7 @@ fn correct_and_clamp(
     mode: CorrectMode,
 ) {
     let dims = vel.dims;
+    let sampler = VelocitySampler::new(vel, periodic);
     for axis in 0..3 {
         let s = dims.face_shape(axis);
         let fixed = &masks.fixed[axis];
@@ -81,7 +82,7 @@ fn correct_and_clamp(
                     continue;
                 }
                 let x = dims.face_pos(axis, i, j, k);
-                let xb = backtrace(vel, x, dt, periodic);
+                let xb = backtrace(&sampler, x, dt);
                 let st = trilinear_stencil(&dims, axis, xb, periodic);
                 let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
                 let mut sl = 0.0f32;

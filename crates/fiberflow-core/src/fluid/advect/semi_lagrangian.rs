@@ -3,24 +3,25 @@
 //! `x* = x − dt·u(x − ½dt·u(x))`. Trilinear sampling never creates new extrema, so the scheme is
 //! stable at any time step; its error is first order with numerical diffusion ∝ dx.
 
-use crate::grid::{face_velocity_row, sample_face, sample_velocity, FaceMasks, MacVelocity};
+use crate::grid::{face_velocity_row, sample_face, FaceMasks, MacVelocity, VelocitySampler};
 use rayon::prelude::*;
 
-/// RK2 backtrace of point `x` through `vel` over `dt` (negative `dt` traces forward).
+/// RK2 backtrace of point `x` through the sampled velocity over `dt` (negative `dt` traces
+/// forward).
 #[inline]
-pub fn backtrace(vel: &MacVelocity, x: [f32; 3], dt: f32, periodic: [bool; 3]) -> [f32; 3] {
-    backtrace_from(vel, x, sample_velocity(vel, x, periodic), dt, periodic)
+pub fn backtrace(vel: &VelocitySampler, x: [f32; 3], dt: f32) -> [f32; 3] {
+    backtrace_from(vel, x, vel.sample(x), dt)
 }
 
 /// [`backtrace`] given the velocity `u1` at `x` (known exactly at a face centre).
 #[inline]
-pub fn backtrace_from(vel: &MacVelocity, x: [f32; 3], u1: [f32; 3], dt: f32, periodic: [bool; 3]) -> [f32; 3] {
+pub fn backtrace_from(vel: &VelocitySampler, x: [f32; 3], u1: [f32; 3], dt: f32) -> [f32; 3] {
     let xm = [
         x[0] - 0.5 * dt * u1[0],
         x[1] - 0.5 * dt * u1[1],
         x[2] - 0.5 * dt * u1[2],
     ];
-    let u2 = sample_velocity(vel, xm, periodic);
+    let u2 = vel.sample(xm);
     [x[0] - dt * u2[0], x[1] - dt * u2[1], x[2] - dt * u2[2]]
 }
 
@@ -34,6 +35,7 @@ pub fn advect_field(
     dt: f32,
 ) {
     let dims = vel.dims;
+    let sampler = VelocitySampler::new(vel, periodic);
     for axis in 0..3 {
         let s = dims.face_shape(axis);
         let qa = &q.c[axis];
@@ -52,7 +54,7 @@ pub fn advect_field(
                         continue;
                     }
                     let x = dims.face_pos(axis, i, j, k);
-                    let xb = backtrace_from(vel, x, u1[i], dt, periodic);
+                    let xb = backtrace_from(&sampler, x, u1[i], dt);
                     *oi = sample_face(qa, &dims, axis, xb, periodic);
                 }
             });
