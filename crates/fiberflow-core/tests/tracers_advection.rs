@@ -42,7 +42,11 @@ fn one_revolution(method: TracerIntegrator) -> f32 {
     let dt = std::f32::consts::TAU / omega / steps as f32;
     let mut set = Default::default();
     advance(&mut set, &params, &vel, &flags, &bc, 0.0); // seeds (dt = 0: no motion)
-    let start = set.pos.clone();
+                                                        // Start positions by tracer id (slots are already in cell order after seeding).
+    let mut start = vec![[0.0f32; 3]; set.pos.len()];
+    for (&id, p) in set.ids.iter().zip(&set.pos) {
+        start[id as usize] = *p;
+    }
     let mut respawned = 0;
     for _ in 0..steps {
         respawned += advance(&mut set, &params, &vel, &flags, &bc, dt);

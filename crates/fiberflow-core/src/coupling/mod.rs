@@ -33,7 +33,7 @@
 pub mod drag_laws;
 
 use crate::fibers::{dot, norm, sub, FiberSet};
-use crate::grid::peskin_delta::peskin4_for_each;
+use crate::grid::peskin_delta::{peskin4_for_each, Peskin4Nodes};
 use crate::grid::{trilinear_stencil, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -135,14 +135,40 @@ pub fn for_each_weight(
 /// Interpolated velocity (m/s) at `pos` with `kernel`, and the mean over components of Σw².
 #[inline]
 pub fn interpolate(vel: &MacVelocity, kernel: Kernel, pos: [f32; 3], periodic: [bool; 3]) -> ([f32; 3], f32) {
+    // The Peskin factors are shared by the three components: compute them once.
+    let nodes = (kernel == Kernel::Peskin4).then(|| Peskin4Nodes::new(&vel.dims, pos, periodic));
+    interpolate_with(vel, kernel, pos, periodic, nodes.as_ref())
+}
+
+/// [`interpolate`] with the Peskin factors of `pos` given (`None` for the trilinear kernel).
+#[inline]
+fn interpolate_with(
+    vel: &MacVelocity,
+    kernel: Kernel,
+    pos: [f32; 3],
+    periodic: [bool; 3],
+    nodes: Option<&Peskin4Nodes>,
+) -> ([f32; 3], f32) {
     let mut u = [0.0f32; 3];
     let mut w2 = 0.0f32;
+    if let Some(n) = nodes {
+        for (axis, ua) in u.iter_mut().enumerate() {
+            let (v, s2) = n.interpolate(&vel.dims, axis, &vel.c[axis]);
+            *ua = v;
+            w2 += s2;
+        }
+        return (u, w2 / 3.0);
+    }
     for (axis, ua) in u.iter_mut().enumerate() {
         let field = &vel.c[axis];
-        for_each_weight(kernel, &vel.dims, axis, pos, periodic, |i, w| {
+        let mut add = |i: usize, w: f32| {
             *ua += w * field[i];
             w2 += w * w;
-        });
+        };
+        match nodes {
+            Some(n) => n.for_each(&vel.dims, axis, &mut add),
+            None => for_each_weight(kernel, &vel.dims, axis, pos, periodic, &mut add),
+        }
     }
     (u, w2 / 3.0)
 }
@@ -161,17 +187,41 @@ pub fn spread(
     periodic: [bool; 3],
     value: f32,
 ) -> (f64, f64) {
-    let (mut free, mut walls) = (0.0f64, 0.0f64);
-    for_each_weight(kernel, dims, axis, pos, periodic, |i, w| {
+    spread_into(field, 0, fixed, kernel, dims, axis, pos, periodic, None, value)
+}
+
+/// [`spread`] into `part`, the slice of the component starting at face `offset` (which must
+/// hold the whole stencil), with the Peskin factors of `pos` given (`None`: computed here).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn spread_into(
+    part: &mut [f32],
+    offset: usize,
+    fixed: &[u8],
+    kernel: Kernel,
+    dims: &GridDims,
+    axis: usize,
+    pos: [f32; 3],
+    periodic: [bool; 3],
+    nodes: Option<&Peskin4Nodes>,
+    value: f32,
+) -> (f64, f64) {
+    // Σ over the stencil of value·w, split by the faces' kind (f32 per particle, f64 across).
+    let (mut free, mut walls) = (0.0f32, 0.0f32);
+    let mut add = |i: usize, w: f32| {
         let add = w * value;
-        field[i] += add;
+        part[i - offset] += add;
         if fixed[i] == 0 {
-            free += add as f64;
+            free += add;
         } else {
-            walls += add as f64;
+            walls += add;
         }
-    });
-    (free, walls)
+    };
+    match nodes {
+        Some(n) => n.for_each(dims, axis, &mut add),
+        None => for_each_weight(kernel, dims, axis, pos, periodic, &mut add),
+    }
+    (free as f64, walls as f64)
 }
 
 /// Per-particle drag coefficients `(c∥, c⊥)` (kg/s) and unit tangent of fiber `f`, particle `p`.
@@ -238,42 +288,58 @@ pub fn couple(
     let two_way = params.mode == CouplingMode::TwoWay;
     let mu = density * viscosity;
     let mut impulse = std::mem::take(&mut fibers.work.impulse);
+    // Peskin factors of every particle, computed once for interpolation and spreading.
+    let any_peskin = fibers.materials.iter().any(|m| m.kernel == Kernel::Peskin4);
+    let mut nodes: Vec<Option<Peskin4Nodes>> = vec![None; if any_peskin { fibers.pos.len() } else { 0 }];
     {
         let fib = &*fibers;
         let mut chunks = crate::fibers::split_by_offsets(&mut impulse, &fib.offsets);
-        chunks.par_iter_mut().enumerate().for_each(|(f, out)| {
-            let r = fib.fiber_range(f);
-            let kernel = fib.materials[f].kernel;
-            let len = fib.rest_fiber_length(f);
-            for (o, p) in out.iter_mut().zip(r) {
-                let (c_par, c_perp, t) = particle_drag(fib, f, p, mu, len);
-                let (u, w2) = interpolate(vel, kernel, fib.pos[p], periodic);
-                let v = fib.vel[p];
-                let w = sub(u, v);
-                let inv_m = if fib.work.constrained[p] {
-                    0.0
-                } else {
-                    1.0 / fib.mass[p]
-                };
-                let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };
-                let wt = dot(w, t);
-                let w_par = [wt * t[0], wt * t[1], wt * t[2]];
-                let w_perp = sub(w, w_par);
-                let s = inv_m + inv_big_m;
-                let (g_par, g_perp) = match params.integration {
-                    DragIntegration::Explicit => (c_par * dt, c_perp * dt),
-                    DragIntegration::Exponential if s > 0.0 => {
-                        (-(-c_par * s * dt).exp_m1() / s, -(-c_perp * s * dt).exp_m1() / s)
+        let mut node_chunks = if any_peskin {
+            crate::fibers::split_by_offsets(&mut nodes, &fib.offsets)
+        } else {
+            (0..chunks.len()).map(|_| &mut [][..]).collect()
+        };
+        chunks
+            .par_iter_mut()
+            .zip(node_chunks.par_iter_mut())
+            .enumerate()
+            .for_each(|(f, (out, nd))| {
+                let r = fib.fiber_range(f);
+                let kernel = fib.materials[f].kernel;
+                let len = fib.rest_fiber_length(f);
+                for (q, (o, p)) in out.iter_mut().zip(r).enumerate() {
+                    let (c_par, c_perp, t) = particle_drag(fib, f, p, mu, len);
+                    let node = (kernel == Kernel::Peskin4).then(|| Peskin4Nodes::new(&vel.dims, fib.pos[p], periodic));
+                    if let Some(slot) = nd.get_mut(q) {
+                        *slot = node;
                     }
-                    DragIntegration::Exponential => (c_par * dt, c_perp * dt),
-                };
-                *o = [
-                    g_par * w_par[0] + g_perp * w_perp[0],
-                    g_par * w_par[1] + g_perp * w_perp[1],
-                    g_par * w_par[2] + g_perp * w_perp[2],
-                ];
-            }
-        });
+                    let (u, w2) = interpolate_with(vel, kernel, fib.pos[p], periodic, node.as_ref());
+                    let v = fib.vel[p];
+                    let w = sub(u, v);
+                    let inv_m = if fib.work.constrained[p] {
+                        0.0
+                    } else {
+                        1.0 / fib.mass[p]
+                    };
+                    let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };
+                    let wt = dot(w, t);
+                    let w_par = [wt * t[0], wt * t[1], wt * t[2]];
+                    let w_perp = sub(w, w_par);
+                    let s = inv_m + inv_big_m;
+                    let (g_par, g_perp) = match params.integration {
+                        DragIntegration::Explicit => (c_par * dt, c_perp * dt),
+                        DragIntegration::Exponential if s > 0.0 => {
+                            (-(-c_par * s * dt).exp_m1() / s, -(-c_perp * s * dt).exp_m1() / s)
+                        }
+                        DragIntegration::Exponential => (c_par * dt, c_perp * dt),
+                    };
+                    *o = [
+                        g_par * w_par[0] + g_perp * w_perp[0],
+                        g_par * w_par[1] + g_perp * w_perp[1],
+                        g_par * w_par[2] + g_perp * w_perp[2],
+                    ];
+                }
+            });
     }
     for j in &impulse {
         for a in 0..3 {
@@ -283,27 +349,68 @@ pub fn couple(
     if two_way {
         let fib = &*fibers;
         let imp = &impulse;
+        let nodes = &nodes;
         let scale = -1.0 / (dt * cell_mass);
+        // Per component, the particles whose stencil lies wholly below the middle face layer
+        // and those wholly above it are spread concurrently into the two halves of the field;
+        // the few whose stencil straddles it follow. The split depends only on the data, so
+        // every face receives its contributions in the same order for any thread count.
         let sums: Vec<(f64, f64)> = force
             .c
             .par_iter_mut()
             .enumerate()
             .map(|(axis, field)| {
                 let fixed = &masks.fixed[axis];
-                let (mut free, mut walls) = (0.0f64, 0.0f64);
-                for f in 0..fib.fiber_count() {
-                    let kernel = fib.materials[f].kernel;
-                    for p in fib.fiber_range(f) {
-                        let value = imp[p][axis] * scale;
-                        if value == 0.0 {
-                            continue;
+                let s = dims.face_shape(axis);
+                let sxy = s[0] * s[1];
+                let mid = s[2] / 2;
+                let side = |p: usize| -> u8 {
+                    let (k0, k1) = match nodes.get(p).and_then(Option::as_ref) {
+                        Some(n) => {
+                            let k = n.indices(axis, 2);
+                            (
+                                k.iter().copied().min().unwrap_or(0),
+                                k.iter().copied().max().unwrap_or(0),
+                            )
                         }
-                        let (a, b) = spread(field, fixed, kernel, &dims, axis, fib.pos[p], periodic, value);
-                        free += a;
-                        walls += b;
+                        None => {
+                            let st = trilinear_stencil(&dims, axis, fib.pos[p], periodic);
+                            let (a, b) = (st[0].0 as usize / sxy, st[7].0 as usize / sxy);
+                            (a.min(b), a.max(b))
+                        }
+                    };
+                    if k1 < mid {
+                        0
+                    } else if k0 >= mid {
+                        1
+                    } else {
+                        2
                     }
-                }
-                (free, walls)
+                };
+                let sides: Vec<u8> = (0..fib.pos.len()).map(side).collect();
+                let spread_side = |part: &mut [f32], offset: usize, which: u8| {
+                    let (mut free, mut walls) = (0.0f64, 0.0f64);
+                    for f in 0..fib.fiber_count() {
+                        let kernel = fib.materials[f].kernel;
+                        for p in fib.fiber_range(f) {
+                            let value = imp[p][axis] * scale;
+                            if value == 0.0 || sides[p] != which {
+                                continue;
+                            }
+                            let node = nodes.get(p).and_then(Option::as_ref);
+                            let (a, b) = spread_into(
+                                part, offset, fixed, kernel, &dims, axis, fib.pos[p], periodic, node, value,
+                            );
+                            free += a;
+                            walls += b;
+                        }
+                    }
+                    (free, walls)
+                };
+                let (lo, hi) = field.split_at_mut(mid * sxy);
+                let ((f0, w0), (f1, w1)) = rayon::join(|| spread_side(lo, 0, 0), || spread_side(hi, mid * sxy, 1));
+                let (f2, w2) = spread_side(field, 0, 2);
+                (f0 + f1 + f2, w0 + w1 + w2)
             })
             .collect();
         let k = (dt * cell_mass) as f64;
@@ -314,4 +421,59 @@ pub fn couple(
     }
     fibers.work.impulse = impulse;
     stats
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::fibers::FiberMaterial;
+    use crate::grid::{CellFlags, DomainBoundaries};
+    use std::time::Instant;
+
+    /// Best-of-15 wall time of the coupling stage for the bench's carpet of 256 × 32 strands
+    /// in a swirling 64³ field, both kernels, inside the pool (`cargo test --release -p
+    /// fiberflow-core --lib coupling_timings -- --ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn coupling_timings() {
+        rayon::scope(|_| {
+            let n = 64;
+            let dims = GridDims::new(n, n, n, 1.0 / n as f32);
+            let masks = FaceMasks::build(&CellFlags::all_fluid(dims), &DomainBoundaries::closed());
+            let mut vel = MacVelocity::zeros(dims);
+            vel.fill_with(|a, p| (6.0 * p[(a + 1) % 3]).sin() * 0.3);
+            for kernel in [Kernel::Trilinear, Kernel::Peskin4] {
+                let mut fibers = FiberSet::default();
+                let mat = FiberMaterial {
+                    kernel,
+                    drag: DragLaw::SlenderBody,
+                    ..Default::default()
+                };
+                let (u, v, dir) = ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.05, 1.0, 0.0]);
+                fibers
+                    .add_strand_grid([0.2, 0.02, 0.2], u, v, [16, 16], 0.04, dir, 0.25, 32, mat, true)
+                    .unwrap();
+                let mut force = MacVelocity::zeros(dims);
+                let params = CouplingParams::default();
+                let mut best = f64::MAX;
+                for _ in 0..15 {
+                    let t = Instant::now();
+                    couple(
+                        &mut fibers,
+                        &vel,
+                        &mut force,
+                        &masks,
+                        &params,
+                        [false; 3],
+                        1000.0,
+                        1e-6,
+                        0.01,
+                    );
+                    best = best.min(t.elapsed().as_secs_f64() * 1e3);
+                }
+                let np = fibers.pos.len() as f64;
+                println!("{kernel:?}: {best:.3} ms, {:.3} µs/particle", best * 1e3 / np);
+            }
+        });
+    }
 }

@@ -33,10 +33,14 @@ pub fn phi4(r: f32) -> f32 {
 /// Indices and weights of the 4 nodes along one axis for grid coordinate `g`.
 #[inline]
 fn axis_nodes(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> ([usize; 4], [f32; 4]) {
-    let g = if g.is_finite() { g } else { 0.0 };
-    let base = g.floor();
-    let t = g - base;
-    let b = base as i64;
+    // Keep g in a range where the i64 conversion is exact; `floor` is a library call on baseline
+    // x86-64, so it is done by truncation with a correction below zero.
+    let g = if g.is_finite() { g.clamp(-1e9, 1e9) } else { 0.0 };
+    let mut b = g as i64;
+    if (b as f32) > g {
+        b -= 1;
+    }
+    let t = g - b as f32;
     // Nodes b−1, b, b+1, b+2 at offsets t+1, t, t−1, t−2. The even/odd identity
     // Σ_even φ = Σ_odd φ = ½ (Peskin 2002, eq. 6.20) gives w0 and w3 from w1 and w2, so Σw = 1
     // holds to round-off.
@@ -53,6 +57,79 @@ fn axis_nodes(g: f32, n_faces: usize, n_cells: usize, periodic: bool) -> ([usize
         };
     }
     (idx, w)
+}
+
+/// The per-axis nodes of the face coordinate (`x/dx`) and the cell-centre coordinate
+/// (`x/dx − ½`) of every axis at `pos`: the 1-D factors of all three components' stencils.
+#[derive(Clone, Copy, Debug)]
+pub struct Peskin4Nodes {
+    face: [([usize; 4], [f32; 4]); 3],
+    centre: [([usize; 4], [f32; 4]); 3],
+}
+
+impl Peskin4Nodes {
+    #[inline]
+    pub fn new(dims: &GridDims, pos: [f32; 3], periodic: [bool; 3]) -> Self {
+        let inv = 1.0 / dims.dx;
+        let face = std::array::from_fn(|b| axis_nodes(pos[b] * inv, dims.n[b] + 1, dims.n[b], periodic[b]));
+        let centre = std::array::from_fn(|b| axis_nodes(pos[b] * inv - 0.5, dims.n[b], dims.n[b], periodic[b]));
+        Self { face, centre }
+    }
+
+    /// The four node indices along axis `b` of component `axis`'s stencil.
+    #[inline]
+    pub fn indices(&self, axis: usize, b: usize) -> [usize; 4] {
+        if b == axis {
+            self.face[b].0
+        } else {
+            self.centre[b].0
+        }
+    }
+
+    /// `(Σ w·field, Σ w²)` over the 64 faces of component `axis`, by separable sums:
+    /// `Σ_c wz_c Σ_b wy_b Σ_a wx_a f_abc` and `Σw² = Σwx²·Σwy²·Σwz²` (the same weights as
+    /// [`Self::for_each`], with fewer multiplications).
+    #[inline]
+    pub fn interpolate(&self, dims: &GridDims, axis: usize, field: &[f32]) -> (f32, f32) {
+        let s = dims.face_shape(axis);
+        let pick = |b: usize| if b == axis { self.face[b] } else { self.centre[b] };
+        let ((ix, wx), (iy, wy), (iz, wz)) = (pick(0), pick(1), pick(2));
+        let (sx, sxy) = (s[0], s[0] * s[1]);
+        let mut total = 0.0f32;
+        for c in 0..4 {
+            let mut plane = 0.0f32;
+            for b in 0..4 {
+                let row = &field[sx * iy[b] + sxy * iz[c]..];
+                let line = wx[0] * row[ix[0]] + wx[1] * row[ix[1]] + wx[2] * row[ix[2]] + wx[3] * row[ix[3]];
+                plane += wy[b] * line;
+            }
+            total += wz[c] * plane;
+        }
+        let sq = |w: [f32; 4]| w.iter().map(|v| v * v).sum::<f32>();
+        (total, sq(wx) * sq(wy) * sq(wz))
+    }
+
+    /// Call `f(flat face index, weight)` for the 64 faces of component `axis` (the same order
+    /// and values as [`peskin4_for_each`]).
+    #[inline(always)]
+    pub fn for_each(&self, dims: &GridDims, axis: usize, mut f: impl FnMut(usize, f32)) {
+        let s = dims.face_shape(axis);
+        let pick = |b: usize| if b == axis { self.face[b] } else { self.centre[b] };
+        let ([ix, iy, iz], [wx, wy, wz]) = {
+            let (a, b, c) = (pick(0), pick(1), pick(2));
+            ([a.0, b.0, c.0], [a.1, b.1, c.1])
+        };
+        let (sx, sxy) = (s[0], s[0] * s[1]);
+        for c in 0..4 {
+            for b in 0..4 {
+                let wbc = wy[b] * wz[c];
+                let row = sx * iy[b] + sxy * iz[c];
+                for a in 0..4 {
+                    f(ix[a] + row, wx[a] * wbc);
+                }
+            }
+        }
+    }
 }
 
 /// Call `f(flat face index, weight)` for the 64 faces of the Peskin 4-point stencil of face
@@ -102,6 +179,35 @@ pub fn peskin4_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [b
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shared_nodes_give_the_same_stencil() {
+        let d = GridDims::new(9, 7, 6, 0.1);
+        for periodic in [[false; 3], [true, false, true]] {
+            for &p in &[[0.43f32, 0.31, 0.27], [0.01, 0.69, 0.05], [-0.02, 0.35, 0.61]] {
+                let nodes = Peskin4Nodes::new(&d, p, periodic);
+                for axis in 0..3 {
+                    let mut a = Vec::new();
+                    let mut b = Vec::new();
+                    nodes.for_each(&d, axis, |i, w| a.push((i, w.to_bits())));
+                    peskin4_for_each(&d, axis, p, periodic, |i, w| b.push((i, w.to_bits())));
+                    assert_eq!(a, b, "{p:?} {periodic:?} axis {axis}");
+                    // The separable interpolation equals the weighted sum.
+                    let field: Vec<f32> = (0..d.faces(axis)).map(|i| ((i * 37) % 101) as f32 * 0.01).collect();
+                    let (u, w2) = nodes.interpolate(&d, axis, &field);
+                    let (mut u_ref, mut w2_ref) = (0.0f32, 0.0f32);
+                    nodes.for_each(&d, axis, |i, w| {
+                        u_ref += w * field[i];
+                        w2_ref += w * w;
+                    });
+                    assert!(
+                        (u - u_ref).abs() < 1e-5 && (w2 - w2_ref).abs() < 1e-6,
+                        "{u} {u_ref} {w2} {w2_ref}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn weights_sum_to_one_and_have_zero_first_moment() {

@@ -316,6 +316,11 @@ pub fn advance(
     let n = set.pos.len();
     if n != params.count || set.seed != params.seed || set.speed.len() != n || set.ids.len() != n {
         *set = TracerSet::seeded(params.count, params.seed, &params.source, &dom);
+        // Random seeding scatters consecutive tracers over the whole grid; in cell order they
+        // read neighbouring faces (2–3× faster per step than the seeded order at 64³).
+        if params.sort_every > 0 {
+            sort_by_cell(set, flags);
+        }
     }
     let periodic = dom.periodic();
     let sampler = VelocitySampler::new(vel, periodic);
