@@ -120,6 +120,11 @@ class Viewer:
             raise PortInUseError(f"port {port} on {host} is already in use; pick another port with --port")
         self.port = port
         self.server.scene.set_up_direction("+z")
+        # Cheap lighting: no shadow pass and no image-based lighting. In a browser without a GPU
+        # (software WebGL) those two made every frame several times dearer, and the tab competes
+        # with the simulation for the same cores. Nothing drawn here casts a shadow anyway.
+        self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        self.server.scene.configure_environment_map(hdri=None)
         self.drawer = scene_mod.SceneDrawer(self.server)
         self.worker = SimWorker(
             sim, scene_name=scene_name, playing=playing, snapshot_hz=render_hz, on_message=self._message
