@@ -221,17 +221,6 @@ impl<'a> VelocitySampler<'a> {
         if !self.fast {
             return sample_velocity(self.vel, x, self.periodic);
         }
-        #[inline(always)]
-        fn coord(g: f32, max: f32, imax: f32) -> (usize, f32) {
-            // Written as selects so that they compile to single maxss/minss (NaN fails the
-            // comparison and lands on 0). The clamped value is finite and small, so the unchecked
-            // conversion is exact; for g ≥ 0, trunc(min(g, imax)) = min(⌊g⌋, imax).
-            let g = if g > 0.0 { g } else { 0.0 };
-            let g = if g < max { g } else { max };
-            let gi = if g < imax { g } else { imax };
-            let i = unsafe { gi.to_int_unchecked::<i32>() };
-            (i as usize, g - i as f32)
-        }
         let [n0, n1, _] = self.n;
         let mut fi = [0usize; 3];
         let mut ft = [0.0f32; 3];
@@ -241,28 +230,6 @@ impl<'a> VelocitySampler<'a> {
             let g = x[b] * self.inv_dx;
             (fi[b], ft[b]) = coord(g, self.face_max[b], self.centre_max[b]);
             (ci[b], ct[b]) = coord(g - 0.5, self.centre_max[b], self.centre_max[b] - 1.0);
-        }
-        #[inline(always)]
-        fn tri(f: &[f32], base: usize, sx: usize, sxy: usize, t: [f32; 3]) -> f32 {
-            debug_assert!(base + 1 + sx + sxy < f.len());
-            // SAFETY: every coordinate was clamped so that `base + 1 + sx + sxy` is the last
-            // corner and lies inside the component (checked against the grid in `new`).
-            let at = |q: usize| unsafe { *f.get_unchecked(q) };
-            let lerp = |q: usize| {
-                let a = at(q);
-                a + t[0] * (at(q + 1) - a)
-            };
-            let (p01, p10) = (base + sx, base + sxy);
-            let p11 = p10 + sx;
-            let y0 = {
-                let a = lerp(base);
-                a + t[1] * (lerp(p01) - a)
-            };
-            let y1 = {
-                let a = lerp(p10);
-                a + t[1] * (lerp(p11) - a)
-            };
-            y0 + t[2] * (y1 - y0)
         }
         let c = &self.vel.c;
         let (su, sv, sw) = (n0 + 1, n0, n0);
@@ -289,6 +256,68 @@ impl<'a> VelocitySampler<'a> {
         );
         [u, v, w]
     }
+}
+
+impl VelocitySampler<'_> {
+    /// Component `axis` alone at `x` (the same value as `sample(x)[axis]`).
+    #[inline(always)]
+    pub fn component(&self, axis: usize, x: [f32; 3]) -> f32 {
+        if !self.fast {
+            return sample_face(&self.vel.c[axis], &self.vel.dims, axis, x, self.periodic);
+        }
+        let [n0, n1, _] = self.n;
+        let mut i = [0usize; 3];
+        let mut t = [0.0f32; 3];
+        for b in 0..3 {
+            let g = x[b] * self.inv_dx;
+            (i[b], t[b]) = if b == axis {
+                coord(g, self.face_max[b], self.centre_max[b])
+            } else {
+                coord(g - 0.5, self.centre_max[b], self.centre_max[b] - 1.0)
+            };
+        }
+        let sx = n0 + usize::from(axis == 0);
+        let sxy = sx * (n1 + usize::from(axis == 1));
+        tri(&self.vel.c[axis], i[0] + sx * i[1] + sxy * i[2], sx, sxy, t)
+    }
+}
+
+/// `(index, fraction)` of grid coordinate `g` clamped to `[0, max]`, the index at most `imax`.
+/// Written as selects so that they compile to single maxss/minss (NaN fails the comparison and
+/// lands on 0). The clamped value is finite and small, so the unchecked conversion is exact;
+/// for g ≥ 0, trunc(min(g, imax)) = min(⌊g⌋, imax).
+#[inline(always)]
+fn coord(g: f32, max: f32, imax: f32) -> (usize, f32) {
+    let g = if g > 0.0 { g } else { 0.0 };
+    let g = if g < max { g } else { max };
+    let gi = if g < imax { g } else { imax };
+    // SAFETY: gi is finite and in [0, imax] (a grid index), well inside i32.
+    let i = unsafe { gi.to_int_unchecked::<i32>() };
+    (i as usize, g - i as f32)
+}
+
+/// Trilinear interpolation of `f` from corner `base` with strides 1, `sx`, `sxy` and fractions `t`.
+#[inline(always)]
+fn tri(f: &[f32], base: usize, sx: usize, sxy: usize, t: [f32; 3]) -> f32 {
+    debug_assert!(base + 1 + sx + sxy < f.len());
+    // SAFETY: callers clamp every coordinate so that `base + 1 + sx + sxy` is the last corner
+    // and lies inside the component (checked against the grid in `VelocitySampler::new`).
+    let at = |q: usize| unsafe { *f.get_unchecked(q) };
+    let lerp = |q: usize| {
+        let a = at(q);
+        a + t[0] * (at(q + 1) - a)
+    };
+    let (p01, p10) = (base + sx, base + sxy);
+    let p11 = p10 + sx;
+    let y0 = {
+        let a = lerp(base);
+        a + t[1] * (lerp(p01) - a)
+    };
+    let y1 = {
+        let a = lerp(p10);
+        a + t[1] * (lerp(p11) - a)
+    };
+    y0 + t[2] * (y1 - y0)
 }
 
 /// The velocity at the centre of face `idx` of component `axis` — what [`sample_velocity`] gives
@@ -451,6 +480,9 @@ mod tests {
                     [f32::NAN, 0.2, 0.1],
                 ] {
                     let (a, b) = (s.sample(p), sample_velocity(&v, p, periodic));
+                    for c in 0..3 {
+                        assert_eq!(s.component(c, p).to_bits(), a[c].to_bits(), "component {c} at {p:?}");
+                    }
                     for c in 0..3 {
                         assert!(
                             (a[c] - b[c]).abs() < 1e-6,

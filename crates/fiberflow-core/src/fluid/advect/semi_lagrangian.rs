@@ -3,7 +3,7 @@
 //! `x* = x − dt·u(x − ½dt·u(x))`. Trilinear sampling never creates new extrema, so the scheme is
 //! stable at any time step; its error is first order with numerical diffusion ∝ dx.
 
-use crate::grid::{face_velocity_row, sample_face, FaceMasks, MacVelocity, VelocitySampler};
+use crate::grid::{face_velocity_row, FaceMasks, MacVelocity, VelocitySampler};
 use rayon::prelude::*;
 
 /// RK2 backtrace of point `x` through the sampled velocity over `dt` (negative `dt` traces
@@ -36,6 +36,7 @@ pub fn advect_field(
 ) {
     let dims = vel.dims;
     let sampler = VelocitySampler::new(vel, periodic);
+    let q_sampler = VelocitySampler::new(q, periodic);
     for axis in 0..3 {
         let s = dims.face_shape(axis);
         let qa = &q.c[axis];
@@ -55,7 +56,7 @@ pub fn advect_field(
                     }
                     let x = dims.face_pos(axis, i, j, k);
                     let xb = backtrace_from(&sampler, x, u1[i], dt);
-                    *oi = sample_face(qa, &dims, axis, xb, periodic);
+                    *oi = q_sampler.component(axis, xb);
                 }
             });
     }
