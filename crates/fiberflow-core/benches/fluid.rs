@@ -32,6 +32,7 @@ fn main() {
         let mut stages: Vec<(&'static str, Vec<f64>)> = Vec::new();
         let mut iters = Vec::new();
         let mut visc_iters = Vec::new();
+        let mut targets = Vec::new();
         let mut ms_per_iter = Vec::new();
         for _ in 0..measured {
             let t0 = std::time::Instant::now();
@@ -45,6 +46,7 @@ fn main() {
             }
             iters.push(d.pressure.iterations as f64);
             visc_iters.push(d.viscosity_iterations as f64);
+            targets.push(d.pressure.target);
             if d.pressure.iterations > 0 {
                 ms_per_iter.push(sim.timers.get("pressure") * 1e3 / d.pressure.iterations as f64);
             }
@@ -62,9 +64,11 @@ fn main() {
         };
         let floor_ms = BYTES_PER_ITER * cells / BANDWIDTH * 1e3;
         println!(
-            "MGPCG iterations    median {:>9.1} (tol {:.0e}, warm start)",
+            "MGPCG iterations    median {:>9.1} (tol {:.0e} requested, {:.1e} applied: the f32 round-off floor \
+             of ∇·u*; warm start)",
             median(iters),
-            sim.params.fluid.pressure.tolerance
+            sim.params.fluid.pressure.tolerance,
+            median(targets)
         );
         println!(
             "viscosity CG its    median {:>9.1} (all three components)",
@@ -75,11 +79,30 @@ fn main() {
             mpi,
             mpi / floor_ms
         );
+        // The same solver from the same state, made to reach the requested tolerance itself.
+        {
+            let mut strict = Simulation::new(smoke_plume(n)).unwrap();
+            strict.state = sim.state.clone();
+            strict.params.fluid.pressure.stop_at_round_off = false;
+            let (mut its, mut per) = (Vec::new(), Vec::new());
+            for _ in 0..if n >= 128 { 3 } else { 7 } {
+                let d = strict.step(dt).unwrap().clone();
+                its.push(d.pressure.iterations as f64);
+                per.push(strict.timers.get("pressure") * 1e3 / d.pressure.iterations.max(1) as f64);
+            }
+            let mpi = median(per);
+            println!(
+                "MGPCG to 1e-5 itself median {:>8.1} iterations, {mpi:.3} ms/iteration (ratio {:.2})",
+                median(its),
+                mpi / floor_ms
+            );
+        }
         println!("fluid bytes/cell           {:>9.1}", sim.fluid_bytes() as f64 / cells);
-        // The original method at the same tolerance, from the same state (capped).
+        // The original method at the same tolerance (1e-5 itself), from the same state (capped).
         let mut relax = Simulation::new(smoke_plume(n)).unwrap();
         relax.state = sim.state.clone();
         relax.params.fluid.pressure.solver = PressureSolver::Relaxation;
+        relax.params.fluid.pressure.stop_at_round_off = false;
         relax.params.fluid.pressure.max_iterations = if n >= 128 { 100 } else { 500 };
         let t0 = std::time::Instant::now();
         let d = relax.step(dt).unwrap().clone();

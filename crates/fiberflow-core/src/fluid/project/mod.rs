@@ -58,6 +58,14 @@ pub struct PressureParams {
     pub max_iterations: usize,
     /// SOR over-relaxation factor for `Relaxation`, in (0, 2). Default 1.7.
     pub sor_omega: f32,
+    /// Stop at the f32 round-off floor of the right-hand side when it lies above `tolerance`
+    /// (see [`project`]). Default true; false makes every solve go to `tolerance` itself.
+    #[serde(default = "yes")]
+    pub stop_at_round_off: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for PressureParams {
@@ -67,6 +75,7 @@ impl Default for PressureParams {
             tolerance: 1e-5,
             max_iterations: 500,
             sor_omega: 1.7,
+            stop_at_round_off: true,
         }
     }
 }
@@ -79,6 +88,10 @@ pub struct SolveStats {
     pub residual: f64,
     /// Whether the tolerance was reached within the cap.
     pub converged: bool,
+    /// The relative tolerance the solve aimed at: the requested one, raised to the f32 round-off
+    /// floor of the right-hand side where that is larger (see `project`).
+    #[serde(default)]
+    pub target: f64,
 }
 
 /// Solver scratch (never serialized): the fine level's cell bytes, the CG vectors, the multigrid
@@ -214,6 +227,7 @@ pub fn project(
             iterations: 0,
             residual: 0.0,
             converged: true,
+            target: params.tolerance,
         });
     }
     if !bnorm.is_finite() {
@@ -222,6 +236,7 @@ pub fn project(
             iterations: 0,
             residual: f64::NAN,
             converged: false,
+            target: params.tolerance,
         });
     }
     x.par_iter_mut()
@@ -232,12 +247,17 @@ pub fn project(
     // below `FLOOR·scale·max|u|·√N` (an RMS divergence of FLOOR·max|u|/dx) is unreachable and
     // chasing it only amplifies round-off. The relative tolerance applies above that floor.
     const FLOOR: f64 = 1e-6;
-    let floor = FLOOR * scale as f64 * vel.max_abs() as f64 * (fine.cells() as f64).sqrt();
+    let floor = if params.stop_at_round_off {
+        FLOOR * scale as f64 * vel.max_abs() as f64 * (fine.cells() as f64).sqrt()
+    } else {
+        0.0
+    };
     if bnorm <= floor {
         return Ok(SolveStats {
             iterations: 0,
             residual: bnorm / floor * FLOOR,
             converged: true,
+            target: floor / bnorm,
         });
     }
     let tol = params.tolerance.max(floor / bnorm);

@@ -50,6 +50,7 @@ pub(crate) fn solve(
             iterations,
             residual: rr.sqrt() / bnorm,
             converged: true,
+            target: tol,
         };
     }
     // (Re)start: d = z = M⁻¹ r. A restart happens when the recursive residual has met the target
@@ -128,5 +129,6 @@ pub(crate) fn solve(
         iterations,
         residual: res,
         converged: rr.sqrt() <= target,
+        target: tol,
     }
 }

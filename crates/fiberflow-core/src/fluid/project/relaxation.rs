@@ -64,5 +64,6 @@ pub(crate) fn solve(
         iterations,
         residual: rr.sqrt() / bnorm,
         converged: rr.sqrt() <= target,
+        target: tol,
     }
 }
