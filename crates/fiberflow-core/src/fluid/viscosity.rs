@@ -12,11 +12,14 @@
 //! - a free-slip wall or an outflow face: ghost `u_g = u_f` (zero gradient), weight 0.
 //!
 //! The matrix is symmetric positive definite for any `α ≥ 0`, so the method is stable at any
-//! `ν·dt/dx²`; it is solved by Jacobi-preconditioned CG warm-started from `u*`.
+//! `ν·dt/dx²`; it is solved by Jacobi-preconditioned CG warm-started from `u*`, or, when the
+//! diffusion per step is weak (`6α/(1+6α) ≤ 0.15`: the matrix is then so diagonally dominant that
+//! plain Jacobi contracts the error at least 6-fold per sweep), by Jacobi sweeps of one pass each.
+//! Both stop on the true residual `‖b − A u‖ ≤ tol·‖b‖`.
 
 use crate::error::{SimError, SimResult};
 use crate::fluid::advect::AdvectWorkspace;
-use crate::grid::{Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
+use crate::grid::{det_sum_range, Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -81,6 +84,9 @@ impl ViscosityWorkspace {
 }
 
 const UNKNOWN: u8 = 1 << 6;
+/// Largest interior Jacobi contraction for which Jacobi sweeps replace CG (≈ 3–4 sweeps per
+/// decade of residual at the limit, about what CG costs there).
+const JACOBI_RHO: f32 = 0.15;
 const HAS_RHS: u8 = 1 << 7;
 /// An unknown face whose six neighbours are all unknowns.
 const FULL: u8 = UNKNOWN | 63;
@@ -213,6 +219,116 @@ fn nbr_offset(s: [usize; 3], len: [usize; 3], idx: [usize; 3], dir: usize) -> is
     }
 }
 
+/// Σ x over the unknown neighbours of face `f` (at `idx`, cell byte `m`) — the general path for
+/// faces next to walls, obstacles or a periodic wrap. `oy`/`oz`: the row's ±y/±z offsets.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn neighbour_sum(
+    s: [usize; 3],
+    len: [usize; 3],
+    idx: [usize; 3],
+    f: usize,
+    m: u8,
+    oy: [isize; 2],
+    oz: [isize; 2],
+    x: &[f32],
+) -> f32 {
+    let at = |off: isize| x[(f as isize + off) as usize];
+    let mut sum = 0.0f32;
+    if m & 1 != 0 {
+        sum += at(nbr_offset(s, len, idx, 0));
+    }
+    if m & 2 != 0 {
+        sum += at(nbr_offset(s, len, idx, 1));
+    }
+    if m & 4 != 0 {
+        sum += at(oy[0]);
+    }
+    if m & 8 != 0 {
+        sum += at(oy[1]);
+    }
+    if m & 16 != 0 {
+        sum += at(oz[0]);
+    }
+    if m & 32 != 0 {
+        sum += at(oz[1]);
+    }
+    sum
+}
+
+/// One Jacobi sweep `y = D⁻¹(b + α Σ_nbrs x)` on unknown faces (`y = x` elsewhere); returns
+/// `‖b − A x‖²`, the squared residual of the input `x` (deterministic per-row partial sums).
+#[allow(clippy::too_many_arguments)]
+fn jacobi_sweep(
+    dims: &GridDims,
+    periodic: [bool; 3],
+    a: usize,
+    mask: &[u8],
+    diag: &[u8],
+    alpha: f32,
+    inv_tab: &[f32; 13],
+    b: &[f32],
+    x: &[f32],
+    y: &mut [f32],
+) -> f64 {
+    let s = dims.face_shape(a);
+    let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
+    let partial: Vec<f64> = y
+        .par_chunks_mut(s[0])
+        .enumerate()
+        .map(|(row, o)| {
+            let (j, k) = (row % s[1], row / s[1]);
+            let base = row * s[0];
+            let oy = [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)];
+            let oz = [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)];
+            let n0 = s[0];
+            let mut rr = 0.0f64;
+            let interior_full = n0 > 2 && len[0] == n0 && mask[base + 1..base + n0 - 1].iter().all(|&m| m == FULL);
+            if interior_full {
+                let row = |off: isize| {
+                    let start = (base as isize + off) as usize;
+                    &x[start + 1..start + n0 - 1]
+                };
+                let (l, c, r) = (
+                    &x[base..base + n0 - 2],
+                    &x[base + 1..base + n0 - 1],
+                    &x[base + 2..base + n0],
+                );
+                let (ym, yp, zm, zp) = (row(oy[0]), row(oy[1]), row(oz[0]), row(oz[1]));
+                let bb = &b[base + 1..base + n0 - 1];
+                let (dg, inv) = (1.0 + alpha * 6.0, inv_tab[6]);
+                let oo = &mut o[1..n0 - 1];
+                for i in 0..n0 - 2 {
+                    let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
+                    oo[i] = (bb[i] + alpha * sum) * inv;
+                }
+                for i in 0..n0 - 2 {
+                    let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
+                    let res = bb[i] - (dg * c[i] - alpha * sum);
+                    rr += res as f64 * res as f64;
+                }
+            }
+            for (i, oi) in o.iter_mut().enumerate() {
+                if interior_full && i > 0 && i + 1 < n0 {
+                    continue;
+                }
+                let f = base + i;
+                let m = mask[f];
+                if m & UNKNOWN == 0 {
+                    *oi = x[f];
+                    continue;
+                }
+                let sum = neighbour_sum(s, len, [i, j, k], f, m, oy, oz, x);
+                let res = b[f] - ((1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum);
+                rr += res as f64 * res as f64;
+                *oi = (b[f] + alpha * sum) * inv_tab[diag[f] as usize];
+            }
+            rr
+        })
+        .collect();
+    partial.iter().sum()
+}
+
 /// `out = A·x` on unknown faces, 0 elsewhere; returns `Σ x·out` (deterministic: per-row partial
 /// sums added in row order).
 fn apply(
@@ -274,26 +390,7 @@ fn apply(
                     *oi = 0.0;
                     continue;
                 }
-                let at = |off: isize| x[(f as isize + off) as usize];
-                let mut sum = 0.0f32;
-                if m & 1 != 0 {
-                    sum += at(nbr_offset(s, len, [i, j, k], 0));
-                }
-                if m & 2 != 0 {
-                    sum += at(nbr_offset(s, len, [i, j, k], 1));
-                }
-                if m & 4 != 0 {
-                    sum += at(oy[0]);
-                }
-                if m & 8 != 0 {
-                    sum += at(oy[1]);
-                }
-                if m & 16 != 0 {
-                    sum += at(oz[0]);
-                }
-                if m & 32 != 0 {
-                    sum += at(oz[1]);
-                }
+                let sum = neighbour_sum(s, len, [i, j, k], f, m, oy, oz, x);
                 let v = (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum;
                 *oi = v;
                 dot += x[f] as f64 * v as f64;
@@ -385,6 +482,45 @@ pub fn diffuse(
             }
             q[f] += alpha * add;
         }
+        // Weak diffusion (`6α/(1+6α)`, the interior Jacobi contraction, ≤ JACOBI_RHO): Jacobi
+        // sweeps converge in a few passes of one sweep each, cheaper than CG's three per
+        // iteration. The iterate ping-pongs between `x` and `r` (swapped back at the end); the
+        // same residual test on the true residual stops both methods.
+        if 6.0 * alpha / (1.0 + 6.0 * alpha) <= JACOBI_RHO {
+            let bnorm = det_sum_range(n, |f| (q[f] as f64).powi(2)).sqrt();
+            if bnorm == 0.0 {
+                continue;
+            }
+            let (mut it, mut in_r) = (0, false);
+            loop {
+                let rr = if in_r {
+                    jacobi_sweep(&dims, periodic, a, mask, diag, alpha, &inv_tab, q, r, x)
+                } else {
+                    jacobi_sweep(&dims, periodic, a, mask, diag, alpha, &inv_tab, q, x, r)
+                };
+                in_r = !in_r;
+                it += 1;
+                if !rr.is_finite() {
+                    return Err(SimError::Diverged {
+                        stage: "viscosity",
+                        step: 0,
+                        detail: "viscosity solve produced NaN/Inf".into(),
+                    });
+                }
+                // `rr` is the residual of the iterate before this sweep; the new one is smaller.
+                if rr.sqrt() <= params.tolerance * bnorm || it >= params.max_iterations {
+                    break;
+                }
+            }
+            if in_r {
+                std::mem::swap(x, r);
+            }
+            total += it;
+            if periodic[a] {
+                crate::fluid::boundary::sync_periodic_layer(x, &dims, a);
+            }
+            continue;
+        }
         // r = b − A x, d = z = r/D; sums ‖b‖², r·z, ‖r‖².
         apply(&dims, periodic, a, mask, diag, alpha, x, r);
         let [bb, mut rz, mut rr] = {
@@ -465,4 +601,106 @@ pub fn diffuse(
         }
     }
     Ok(total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{CellFlags, Obstacle};
+
+    /// `‖b − A u‖/‖b‖` of the backward-Euler system for the solved `u`, `b` built from `u0`.
+    fn relative_residual(
+        u0: &MacVelocity,
+        u: &MacVelocity,
+        masks: &FaceMasks,
+        bc: &DomainBoundaries,
+        alpha: f32,
+        ws: &ViscosityWorkspace,
+    ) -> f64 {
+        let dims = u.dims;
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        for a in 0..3 {
+            let s = dims.face_shape(a);
+            let mut au = vec![0.0f32; dims.faces(a)];
+            apply(
+                &dims,
+                bc.periodic_axes(),
+                a,
+                &ws.mask[a],
+                &ws.diag[a],
+                alpha,
+                &u.c[a],
+                &mut au,
+            );
+            for k in 0..s[2] {
+                for j in 0..s[1] {
+                    for i in 0..s[0] {
+                        let f = dims.face(a, i, j, k);
+                        if ws.mask[a][f] & UNKNOWN == 0 {
+                            continue;
+                        }
+                        let mut b = u0.c[a][f] as f64;
+                        for dir in 0..6 {
+                            match neighbour(&dims, masks, bc, a, [i, j, k], dir) {
+                                Nbr::Known(n) => b += alpha as f64 * u0.c[a][n] as f64,
+                                Nbr::Ghost { wall } => b += 2.0 * alpha as f64 * wall as f64,
+                                _ => {}
+                            }
+                        }
+                        num += (b - au[f] as f64).powi(2);
+                        den += b * b;
+                    }
+                }
+            }
+        }
+        (num / den).sqrt()
+    }
+
+    #[test]
+    fn both_solvers_meet_the_tolerance_on_the_true_residual() {
+        let dims = GridDims::new(12, 10, 8, 0.1);
+        let flags = CellFlags::from_obstacles(
+            dims,
+            &[Obstacle::Sphere {
+                center: [0.6, 0.5, 0.4],
+                radius: 0.2,
+            }],
+        );
+        let mut bc = DomainBoundaries::closed();
+        bc.set(
+            Face::YMax,
+            Boundary::MovingWall {
+                velocity: [1.0, 0.0, 0.0],
+            },
+        );
+        bc.set(Face::XMax, Boundary::Outflow);
+        let masks = FaceMasks::build(&flags, &bc);
+        let mut u0 = MacVelocity::zeros(dims);
+        u0.fill_with(|a, p| (7.0 * p[0] + a as f32).sin() * (4.0 * p[1]).cos() + p[2]);
+        for (nu, dt) in [(1e-4f32, 0.1f32), (0.5, 0.1)] {
+            // α = 0.001 (Jacobi sweeps) and α = 5 (CG).
+            let alpha = nu * dt / (dims.dx * dims.dx);
+            let params = ViscosityParams {
+                tolerance: 1e-6,
+                max_iterations: 500,
+            };
+            let mut u = u0.clone();
+            let mut scratch = AdvectWorkspace::new(dims);
+            let mut ws = ViscosityWorkspace::default();
+            let its = diffuse(&mut u, &masks, &bc, nu, dt, &params, &mut scratch, &mut ws).unwrap();
+            let rel = relative_residual(&u0, &u, &masks, &bc, alpha, &ws);
+            assert!(
+                rel <= 2e-6,
+                "α = {alpha}: relative residual {rel:.2e} after {its} iterations"
+            );
+            assert!(its > 0);
+            for a in 0..3 {
+                for (f, &fx) in masks.fixed[a].iter().enumerate() {
+                    if fx != 0 {
+                        assert_eq!(u.c[a][f], u0.c[a][f], "fixed face changed");
+                    }
+                }
+            }
+        }
+    }
 }
