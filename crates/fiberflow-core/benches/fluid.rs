@@ -71,7 +71,7 @@ fn main() {
             median(targets)
         );
         println!(
-            "viscosity CG its    median {:>9.1} (all three components)",
+            "viscosity its       median {:>9.1} (CG iterations or Jacobi sweeps, three components)",
             median(visc_iters)
         );
         println!(
