@@ -219,6 +219,56 @@ fn nbr_offset(s: [usize; 3], len: [usize; 3], idx: [usize; 3], dir: usize) -> is
     }
 }
 
+/// One row (along x) of a component's faces: its position, the row-constant ±y/±z neighbour
+/// offsets and whether its interior faces are all unknowns with six unknown neighbours (then
+/// they take a branch-free, vectorizable loop; the two end faces take the general one).
+struct FaceRow {
+    j: usize,
+    k: usize,
+    base: usize,
+    oy: [isize; 2],
+    oz: [isize; 2],
+    full: bool,
+}
+
+impl FaceRow {
+    #[inline]
+    fn new(s: [usize; 3], len: [usize; 3], mask: &[u8], row: usize) -> Self {
+        let (j, k) = (row % s[1], row / s[1]);
+        let base = row * s[0];
+        let n0 = s[0];
+        // (On a periodic x-axis the u row's last unknown face wraps to face 0: general path.)
+        let full = n0 > 2 && len[0] == n0 && mask[base + 1..base + n0 - 1].iter().all(|&m| m == FULL);
+        Self {
+            j,
+            k,
+            base,
+            oy: [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)],
+            oz: [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)],
+            full,
+        }
+    }
+
+    /// For a full row: the interior faces of `x` and their −x, +x, −y, +y, −z, +z neighbours.
+    #[inline]
+    fn interior<'a>(&self, x: &'a [f32], n0: usize) -> [&'a [f32]; 7] {
+        let b = self.base;
+        let row = |off: isize| {
+            let start = (b as isize + off) as usize;
+            &x[start + 1..start + n0 - 1]
+        };
+        [
+            &x[b + 1..b + n0 - 1],
+            &x[b..b + n0 - 2],
+            &x[b + 2..b + n0],
+            row(self.oy[0]),
+            row(self.oy[1]),
+            row(self.oz[0]),
+            row(self.oz[1]),
+        ]
+    }
+}
+
 /// Σ x over the unknown neighbours of face `f` (at `idx`, cell byte `m`) — the general path for
 /// faces next to walls, obstacles or a periodic wrap. `oy`/`oz`: the row's ±y/±z offsets.
 #[inline]
@@ -277,24 +327,13 @@ fn jacobi_sweep(
         .par_chunks_mut(s[0])
         .enumerate()
         .map(|(row, o)| {
-            let (j, k) = (row % s[1], row / s[1]);
-            let base = row * s[0];
-            let oy = [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)];
-            let oz = [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)];
+            let fr = FaceRow::new(s, len, mask, row);
+            let (j, k, base, oy, oz) = (fr.j, fr.k, fr.base, fr.oy, fr.oz);
             let n0 = s[0];
             let mut rr = 0.0f64;
-            let interior_full = n0 > 2 && len[0] == n0 && mask[base + 1..base + n0 - 1].iter().all(|&m| m == FULL);
+            let interior_full = fr.full;
             if interior_full {
-                let row = |off: isize| {
-                    let start = (base as isize + off) as usize;
-                    &x[start + 1..start + n0 - 1]
-                };
-                let (l, c, r) = (
-                    &x[base..base + n0 - 2],
-                    &x[base + 1..base + n0 - 1],
-                    &x[base + 2..base + n0],
-                );
-                let (ym, yp, zm, zp) = (row(oy[0]), row(oy[1]), row(oz[0]), row(oz[1]));
+                let [c, l, r, ym, yp, zm, zp] = fr.interior(x, n0);
                 let bb = &b[base + 1..base + n0 - 1];
                 let (dg, inv) = (1.0 + alpha * 6.0, inv_tab[6]);
                 let oo = &mut o[1..n0 - 1];
@@ -347,29 +386,13 @@ fn apply(
         .par_chunks_mut(s[0])
         .enumerate()
         .map(|(row, o)| {
-            let j = row % s[1];
-            let k = row / s[1];
-            let base = row * s[0];
-            // Row-constant offsets for ±y, ±z; x offsets only differ at the row ends.
-            let oy = [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)];
-            let oz = [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)];
+            let fr = FaceRow::new(s, len, mask, row);
+            let (j, k, base, oy, oz) = (fr.j, fr.k, fr.base, fr.oy, fr.oz);
             let mut dot = 0.0f64;
-            // A row whose interior faces are all unknowns with six unknown neighbours (the common
-            // case) takes a branch-free, vectorizable loop; its two end faces the general one.
             let n0 = s[0];
-            // (On a periodic x-axis the u row's last unknown face wraps to face 0: general path.)
-            let interior_full = n0 > 2 && len[0] == n0 && mask[base + 1..base + n0 - 1].iter().all(|&m| m == FULL);
+            let interior_full = fr.full;
             if interior_full {
-                let row = |off: isize| {
-                    let start = (base as isize + off) as usize;
-                    &x[start + 1..start + n0 - 1]
-                };
-                let (l, c, r) = (
-                    &x[base..base + n0 - 2],
-                    &x[base + 1..base + n0 - 1],
-                    &x[base + 2..base + n0],
-                );
-                let (ym, yp, zm, zp) = (row(oy[0]), row(oy[1]), row(oz[0]), row(oz[1]));
+                let [c, l, r, ym, yp, zm, zp] = fr.interior(x, n0);
                 let dg = 1.0 + alpha * 6.0;
                 let oo = &mut o[1..n0 - 1];
                 for i in 0..n0 - 2 {
