@@ -42,6 +42,9 @@ def test_gallery_scene_runs_a_few_steps(name: str) -> None:
     assert sim.tracers.count == n_tracers
     d = sim.diagnostics()
     assert d["pressure_converged"], d
+    # The applied tolerance is the requested one or the round-off floor above it, and was met.
+    assert d["pressure_target"] >= sim.pressure_tolerance * (1 - 1e-12), d
+    assert d["pressure_residual"] <= d["pressure_target"] * (1 + 1e-9), d
     assert d["max_divergence"] * sim.domain["dx"] < 1e-3
 
 

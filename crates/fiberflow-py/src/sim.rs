@@ -494,6 +494,7 @@ impl Simulation {
         d.set_item("pressure_iterations", g.pressure.iterations)?;
         d.set_item("pressure_residual", g.pressure.residual)?;
         d.set_item("pressure_converged", g.pressure.converged)?;
+        d.set_item("pressure_target", g.pressure.target)?;
         d.set_item("viscosity_iterations", g.viscosity_iterations)?;
         let c = &g.coupling;
         d.set_item(
