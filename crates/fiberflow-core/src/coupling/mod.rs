@@ -207,8 +207,12 @@ fn spread_into(
     value: f32,
 ) -> (f64, f64) {
     // Σ over the stencil of value·w, split by the faces' kind (f32 per particle, f64 across).
+    if let Some(n) = nodes {
+        let (free, walls) = n.spread(dims, axis, part, offset, fixed, value);
+        return (free as f64, walls as f64);
+    }
     let (mut free, mut walls) = (0.0f32, 0.0f32);
-    let mut add = |i: usize, w: f32| {
+    for_each_weight(kernel, dims, axis, pos, periodic, |i, w| {
         let add = w * value;
         part[i - offset] += add;
         if fixed[i] == 0 {
@@ -216,11 +220,7 @@ fn spread_into(
         } else {
             walls += add;
         }
-    };
-    match nodes {
-        Some(n) => n.for_each(dims, axis, &mut add),
-        None => for_each_weight(kernel, dims, axis, pos, periodic, &mut add),
-    }
+    });
     (free as f64, walls as f64)
 }
 

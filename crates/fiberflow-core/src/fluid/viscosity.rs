@@ -514,7 +514,7 @@ pub fn diffuse(
             if bnorm == 0.0 {
                 continue;
             }
-            let (mut it, mut in_r) = (0, false);
+            let (mut it, mut in_r, mut prev) = (0, false, f64::INFINITY);
             loop {
                 let rr = if in_r {
                     jacobi_sweep(&dims, periodic, a, mask, diag, alpha, &inv_tab, q, r, x)
@@ -531,9 +531,12 @@ pub fn diffuse(
                     });
                 }
                 // `rr` is the residual of the iterate before this sweep; the new one is smaller.
-                if rr.sqrt() <= params.tolerance * bnorm || it >= params.max_iterations {
+                // A sweep that no longer halves it has reached the f32 round-off floor (a
+                // tolerance below ~1e-7 cannot be met in f32): stop there, as CG does.
+                if rr.sqrt() <= params.tolerance * bnorm || it >= params.max_iterations || rr > 0.25 * prev {
                     break;
                 }
+                prev = rr;
             }
             if in_r {
                 std::mem::swap(x, r);

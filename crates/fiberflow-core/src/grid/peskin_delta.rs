@@ -109,6 +109,45 @@ impl Peskin4Nodes {
         (total, sq(wx) * sq(wy) * sq(wz))
     }
 
+    /// Add `value·w` onto the 64 faces of component `axis` in `part` (the component's faces from
+    /// flat index `offset` on, which must hold the stencil); returns the amounts that landed on
+    /// faces with `fixed == 0` and on the others. Separable: `value·wy·wz` once per row.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn spread(
+        &self,
+        dims: &GridDims,
+        axis: usize,
+        part: &mut [f32],
+        offset: usize,
+        fixed: &[u8],
+        value: f32,
+    ) -> (f32, f32) {
+        let s = dims.face_shape(axis);
+        let pick = |b: usize| if b == axis { self.face[b] } else { self.centre[b] };
+        let ((ix, wx), (iy, wy), (iz, wz)) = (pick(0), pick(1), pick(2));
+        let (sx, sxy) = (s[0], s[0] * s[1]);
+        let (mut free, mut walls) = (0.0f32, 0.0f32);
+        for c in 0..4 {
+            let vc = value * wz[c];
+            for b in 0..4 {
+                let vbc = vc * wy[b];
+                let row = sx * iy[b] + sxy * iz[c];
+                for a in 0..4 {
+                    let i = ix[a] + row;
+                    let add = wx[a] * vbc;
+                    part[i - offset] += add;
+                    if fixed[i] == 0 {
+                        free += add;
+                    } else {
+                        walls += add;
+                    }
+                }
+            }
+        }
+        (free, walls)
+    }
+
     /// Call `f(flat face index, weight)` for the 64 faces of component `axis` (the same order
     /// and values as [`peskin4_for_each`]).
     #[inline(always)]
@@ -204,6 +243,17 @@ mod tests {
                         (u - u_ref).abs() < 1e-5 && (w2 - w2_ref).abs() < 1e-6,
                         "{u} {u_ref} {w2} {w2_ref}"
                     );
+                    // Separable spreading puts value·w on the same faces.
+                    let fixed: Vec<u8> = (0..d.faces(axis)).map(|i| u8::from(i % 7 == 0)).collect();
+                    let mut sp = vec![0.0f32; d.faces(axis)];
+                    let (free, walls) = nodes.spread(&d, axis, &mut sp, 0, &fixed, 2.5);
+                    let mut sp_ref = vec![0.0f32; d.faces(axis)];
+                    nodes.for_each(&d, axis, |i, w| sp_ref[i] += 2.5 * w);
+                    for (a, b) in sp.iter().zip(&sp_ref) {
+                        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+                    }
+                    let on_fixed: f32 = sp_ref.iter().zip(&fixed).filter(|(_, &f)| f != 0).map(|(v, _)| v).sum();
+                    assert!((walls - on_fixed).abs() < 1e-5 && (free + walls - 2.5).abs() < 1e-5);
                 }
             }
         }
