@@ -306,8 +306,10 @@ fn neighbour_sum(
     sum
 }
 
-/// One Jacobi sweep `y = D⁻¹(b + α Σ_nbrs x)` on unknown faces (`y = x` elsewhere); returns
-/// `‖b − A x‖²`, the squared residual of the input `x` (deterministic per-row partial sums).
+/// One Jacobi sweep on unknown faces (`y = x` elsewhere), in correction form `y = x + r/(1+αD)`
+/// with `r = b − A x` (the same iterate as `D⁻¹(b + α Σ_nbrs x)`, but the rounding of the
+/// reciprocal scales only the shrinking correction, so the sweeps add no bias to Σu, the
+/// momentum); returns `‖r‖²`, the squared residual of the input `x` (deterministic per-row sums).
 #[allow(clippy::too_many_arguments)]
 fn jacobi_sweep(
     dims: &GridDims,
@@ -339,7 +341,8 @@ fn jacobi_sweep(
                 let oo = &mut o[1..n0 - 1];
                 for i in 0..n0 - 2 {
                     let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
-                    oo[i] = (bb[i] + alpha * sum) * inv;
+                    let res = bb[i] - (dg * c[i] - alpha * sum);
+                    oo[i] = c[i] + res * inv;
                 }
                 for i in 0..n0 - 2 {
                     let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
@@ -360,7 +363,7 @@ fn jacobi_sweep(
                 let sum = neighbour_sum(s, len, [i, j, k], f, m, oy, oz, x);
                 let res = b[f] - ((1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum);
                 rr += res as f64 * res as f64;
-                *oi = (b[f] + alpha * sum) * inv_tab[diag[f] as usize];
+                *oi = x[f] + res * inv_tab[diag[f] as usize];
             }
             rr
         })
