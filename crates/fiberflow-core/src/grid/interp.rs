@@ -256,9 +256,7 @@ impl<'a> VelocitySampler<'a> {
         );
         [u, v, w]
     }
-}
 
-impl VelocitySampler<'_> {
     /// Component `axis` alone at `x` (the same value as `sample(x)[axis]`).
     #[inline(always)]
     pub fn component(&self, axis: usize, x: [f32; 3]) -> f32 {
