@@ -196,6 +196,9 @@ pub struct VelocitySampler<'a> {
     face_max: [f32; 3],
     centre_max: [f32; 3],
     n: [usize; 3],
+    /// The lean path may take eight points at once with AVX2 gathers (detected at run time;
+    /// the grid's faces must fit i32 indices).
+    avx2: bool,
 }
 
 impl<'a> VelocitySampler<'a> {
@@ -212,7 +215,90 @@ impl<'a> VelocitySampler<'a> {
             face_max: d.n.map(|n| n as f32),
             centre_max: d.n.map(|n| (n - 1) as f32),
             n: d.n,
+            avx2: avx2_available() && (0..3).all(|a| d.faces(a) < i32::MAX as usize / 2),
         }
+    }
+
+    /// Eight points at once: the same values as eight calls of [`Self::sample`], bitwise (every
+    /// lane performs the scalar operations in the same order, with no fused multiply–add), with
+    /// AVX2 gathers where the CPU has them.
+    #[inline]
+    pub fn sample8(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
+        #[cfg(target_arch = "x86_64")]
+        if self.fast && self.avx2 {
+            // SAFETY: AVX2 was detected at run time; `fast` gives the layout `sample8_avx2` needs.
+            return unsafe { self.sample8_avx2(x) };
+        }
+        x.map(|p| self.sample(p))
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2, and `self.fast` must hold (no periodic axis, ≥ 2 cells per axis,
+    /// component lengths checked in `new`, indices within i32): the clamps then keep every gathered
+    /// index inside its component.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sample8_avx2(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
+        use std::arch::x86_64::*;
+        let [n0, n1, _] = self.n;
+        let lane = |b: usize| _mm256_setr_ps(x[0][b], x[1][b], x[2][b], x[3][b], x[4][b], x[5][b], x[6][b], x[7][b]);
+        let zero = _mm256_setzero_ps();
+        // maxps(a, b) = a > b ? a : b and minps(a, b) = a < b ? a : b, as the scalar selects
+        // (NaN goes to 0).
+        let coord = |g: __m256, max: f32, imax: f32| {
+            let g = _mm256_min_ps(_mm256_max_ps(g, zero), _mm256_set1_ps(max));
+            let i = _mm256_cvttps_epi32(_mm256_min_ps(g, _mm256_set1_ps(imax)));
+            (i, _mm256_sub_ps(g, _mm256_cvtepi32_ps(i)))
+        };
+        let mut fi = [_mm256_setzero_si256(); 3];
+        let mut ft = [zero; 3];
+        let mut ci = [_mm256_setzero_si256(); 3];
+        let mut ct = [zero; 3];
+        for b in 0..3 {
+            let g = _mm256_mul_ps(lane(b), _mm256_set1_ps(self.inv_dx));
+            (fi[b], ft[b]) = coord(g, self.face_max[b], self.centre_max[b]);
+            let gc = _mm256_sub_ps(g, _mm256_set1_ps(0.5));
+            (ci[b], ct[b]) = coord(gc, self.centre_max[b], self.centre_max[b] - 1.0);
+        }
+        let mul = |a: __m256i, k: usize| _mm256_mullo_epi32(a, _mm256_set1_epi32(k as i32));
+        let add = _mm256_add_epi32;
+        let tri = |f: &[f32], base: __m256i, sx: usize, sxy: usize, t: [__m256; 3]| {
+            let p = f.as_ptr();
+            let at = |off: usize| _mm256_i32gather_ps::<4>(p, add(base, _mm256_set1_epi32(off as i32)));
+            let lerp = |a: __m256, b: __m256, t: __m256| _mm256_add_ps(a, _mm256_mul_ps(t, _mm256_sub_ps(b, a)));
+            let x_lerp = |off: usize| lerp(at(off), at(off + 1), t[0]);
+            let y0 = lerp(x_lerp(0), x_lerp(sx), t[1]);
+            let y1 = lerp(x_lerp(sxy), x_lerp(sxy + sx), t[1]);
+            lerp(y0, y1, t[2])
+        };
+        let c = &self.vel.c;
+        let su = n0 + 1;
+        let u = tri(
+            &c[0],
+            add(fi[0], mul(add(ci[1], mul(ci[2], n1)), su)),
+            su,
+            su * n1,
+            [ft[0], ct[1], ct[2]],
+        );
+        let v = tri(
+            &c[1],
+            add(ci[0], mul(add(fi[1], mul(ci[2], n1 + 1)), n0)),
+            n0,
+            n0 * (n1 + 1),
+            [ct[0], ft[1], ct[2]],
+        );
+        let w = tri(
+            &c[2],
+            add(ci[0], mul(add(ci[1], mul(fi[2], n1)), n0)),
+            n0,
+            n0 * n1,
+            [ct[0], ct[1], ft[2]],
+        );
+        let mut out = [[0.0f32; 8]; 3];
+        _mm256_storeu_ps(out[0].as_mut_ptr(), u);
+        _mm256_storeu_ps(out[1].as_mut_ptr(), v);
+        _mm256_storeu_ps(out[2].as_mut_ptr(), w);
+        std::array::from_fn(|k| [out[0][k], out[1][k], out[2][k]])
     }
 
     /// The velocity (m/s) at `x` (m).
@@ -277,6 +363,18 @@ impl<'a> VelocitySampler<'a> {
         let sx = n0 + usize::from(axis == 0);
         let sxy = sx * (n1 + usize::from(axis == 1));
         tri(&self.vel.c[axis], i[0] + sx * i[1] + sxy * i[2], sx, sxy, t)
+    }
+}
+
+/// Whether the CPU running this has AVX2 (checked once, cached by the standard library).
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }
 
@@ -490,6 +588,31 @@ mod tests {
                         );
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn eight_at_once_equals_one_at_a_time_bitwise() {
+        let dims = GridDims::new(9, 7, 6, 0.1);
+        let mut v = MacVelocity::zeros(dims);
+        v.fill_with(|a, p| (3.0 * p[0] + a as f32).sin() * (5.0 * p[1]).cos() + p[2] * p[2]);
+        let s = VelocitySampler::new(&v, [false; 3]);
+        let mut seed = 12345u32;
+        let mut next = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 * 1.2 - 0.1
+        };
+        for round in 0..50 {
+            let mut pts: [[f32; 3]; 8] = std::array::from_fn(|_| [next(), next(), next()]);
+            if round == 0 {
+                pts[3] = [f32::NAN, 0.2, f32::INFINITY];
+                pts[5] = [0.9, 0.7, 0.6]; // the far corner
+                pts[6] = [0.0, 0.0, 0.0];
+            }
+            let batch = s.sample8(&pts);
+            for (k, p) in pts.iter().enumerate() {
+                assert_eq!(batch[k].map(f32::to_bits), s.sample(*p).map(f32::to_bits), "{p:?}");
             }
         }
     }

@@ -301,6 +301,30 @@ pub fn rk_step(vel: &VelocitySampler, x: [f32; 3], dt: f32, method: TracerIntegr
     }
 }
 
+/// [`rk_step`] for eight points at once (the same values, bitwise: [`VelocitySampler::sample8`]).
+#[inline]
+pub fn rk_step8(vel: &VelocitySampler, x: &[[f32; 3]; 8], dt: f32, method: TracerIntegrator) -> [[f32; 3]; 8] {
+    let k1 = vel.sample8(x);
+    let x2: [[f32; 3]; 8] = std::array::from_fn(|q| axpy(x[q], 0.5 * dt, k1[q]));
+    let k2 = vel.sample8(&x2);
+    match method {
+        TracerIntegrator::Rk2 => std::array::from_fn(|q| axpy(x[q], dt, k2[q])),
+        TracerIntegrator::Rk3 => {
+            let x3: [[f32; 3]; 8] = std::array::from_fn(|q| axpy(x[q], 0.75 * dt, k2[q]));
+            let k3 = vel.sample8(&x3);
+            let h = dt / 9.0;
+            std::array::from_fn(|q| {
+                let (x, k1, k2, k3) = (x[q], k1[q], k2[q], k3[q]);
+                [
+                    x[0] + h * (2.0 * k1[0] + 3.0 * k2[0] + 4.0 * k3[0]),
+                    x[1] + h * (2.0 * k1[1] + 3.0 * k2[1] + 4.0 * k3[1]),
+                    x[2] + h * (2.0 * k1[2] + 3.0 * k2[2] + 4.0 * k3[2]),
+                ]
+            })
+        }
+    }
+}
+
 /// The `tracers` stage: (re)seed when the count or seed changed, advance every tracer by `dt`,
 /// respawn the lost ones, and reorder by cell every `sort_every` steps. Returns how many were
 /// respawned.
@@ -333,9 +357,19 @@ pub fn advance(
         .zip(set.speed.par_chunks_mut(CHUNK))
         .map(|(ps, ss)| {
             let mut lost = 0usize;
-            for (p, s) in ps.iter_mut().zip(ss.iter_mut()) {
+            // Moved positions, eight at a time (the tail one by one).
+            let mut moved = [[0.0f32; 3]; CHUNK];
+            let n8 = ps.len() / 8 * 8;
+            for (q, block) in ps[..n8].chunks_exact(8).enumerate() {
+                let block: &[[f32; 3]; 8] = block.try_into().expect("chunks of 8");
+                moved[8 * q..8 * q + 8].copy_from_slice(&rk_step8(&sampler, block, dt, params.integrator));
+            }
+            for q in n8..ps.len() {
+                moved[q] = rk_step(&sampler, ps[q], dt, params.integrator);
+            }
+            for ((p, s), &x1) in ps.iter_mut().zip(ss.iter_mut()).zip(&moved) {
                 let x0 = *p;
-                let mut x = rk_step(&sampler, x0, dt, params.integrator);
+                let mut x = x1;
                 let dist2: f32 = (0..3).map(|a| (x[a] - x0[a]) * (x[a] - x0[a])).sum();
                 for a in 0..3 {
                     if periodic[a] {
