@@ -232,15 +232,34 @@ impl<'a> VelocitySampler<'a> {
         x.map(|p| self.sample(p))
     }
 
+    /// Component `axis` at eight points (the same values as eight calls of [`Self::component`]).
+    #[inline]
+    pub fn component8(&self, axis: usize, x: &[[f32; 3]; 8]) -> [f32; 8] {
+        #[cfg(target_arch = "x86_64")]
+        if self.fast && self.avx2 {
+            // SAFETY: as in `sample8`.
+            return unsafe { self.component8_avx2(axis, x) };
+        }
+        x.map(|p| self.component(axis, p))
+    }
+
+    /// Face and cell-centre `(index, fraction)` vectors of the eight points along every axis.
+    ///
     /// # Safety
-    /// The CPU must support AVX2, and `self.fast` must hold (no periodic axis, ≥ 2 cells per axis,
-    /// component lengths checked in `new`, indices within i32): the clamps then keep every gathered
-    /// index inside its component.
+    /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn sample8_avx2(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
+    #[allow(clippy::type_complexity)]
+    unsafe fn coords8(
+        &self,
+        x: &[[f32; 3]; 8],
+    ) -> (
+        [std::arch::x86_64::__m256i; 3],
+        [std::arch::x86_64::__m256; 3],
+        [std::arch::x86_64::__m256i; 3],
+        [std::arch::x86_64::__m256; 3],
+    ) {
         use std::arch::x86_64::*;
-        let [n0, n1, _] = self.n;
         let lane = |b: usize| _mm256_setr_ps(x[0][b], x[1][b], x[2][b], x[3][b], x[4][b], x[5][b], x[6][b], x[7][b]);
         let zero = _mm256_setzero_ps();
         // maxps(a, b) = a > b ? a : b and minps(a, b) = a < b ? a : b, as the scalar selects
@@ -260,17 +279,47 @@ impl<'a> VelocitySampler<'a> {
             let gc = _mm256_sub_ps(g, _mm256_set1_ps(0.5));
             (ci[b], ct[b]) = coord(gc, self.centre_max[b], self.centre_max[b] - 1.0);
         }
+        (fi, ft, ci, ct)
+    }
+
+    /// # Safety
+    /// As [`Self::sample8_avx2`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn component8_avx2(&self, axis: usize, x: &[[f32; 3]; 8]) -> [f32; 8] {
+        use std::arch::x86_64::*;
+        let [n0, n1, _] = self.n;
+        let (fi, ft, ci, ct) = self.coords8(x);
+        let pick = |b: usize| if b == axis { (fi[b], ft[b]) } else { (ci[b], ct[b]) };
+        let ((i0, t0), (i1, t1), (i2, t2)) = (pick(0), pick(1), pick(2));
+        let sx = n0 + usize::from(axis == 0);
+        let sxy = sx * (n1 + usize::from(axis == 1));
+        let base = _mm256_add_epi32(
+            i0,
+            _mm256_add_epi32(
+                _mm256_mullo_epi32(i1, _mm256_set1_epi32(sx as i32)),
+                _mm256_mullo_epi32(i2, _mm256_set1_epi32(sxy as i32)),
+            ),
+        );
+        let r = tri8(&self.vel.c[axis], base, sx, sxy, [t0, t1, t2]);
+        let mut out = [0.0f32; 8];
+        _mm256_storeu_ps(out.as_mut_ptr(), r);
+        out
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2, and `self.fast` must hold (no periodic axis, ≥ 2 cells per axis,
+    /// component lengths checked in `new`, indices within i32): the clamps then keep every gathered
+    /// index inside its component.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sample8_avx2(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
+        use std::arch::x86_64::*;
+        let [n0, n1, _] = self.n;
+        let (fi, ft, ci, ct) = self.coords8(x);
         let mul = |a: __m256i, k: usize| _mm256_mullo_epi32(a, _mm256_set1_epi32(k as i32));
         let add = _mm256_add_epi32;
-        let tri = |f: &[f32], base: __m256i, sx: usize, sxy: usize, t: [__m256; 3]| {
-            let p = f.as_ptr();
-            let at = |off: usize| _mm256_i32gather_ps::<4>(p, add(base, _mm256_set1_epi32(off as i32)));
-            let lerp = |a: __m256, b: __m256, t: __m256| _mm256_add_ps(a, _mm256_mul_ps(t, _mm256_sub_ps(b, a)));
-            let x_lerp = |off: usize| lerp(at(off), at(off + 1), t[0]);
-            let y0 = lerp(x_lerp(0), x_lerp(sx), t[1]);
-            let y1 = lerp(x_lerp(sxy), x_lerp(sxy + sx), t[1]);
-            lerp(y0, y1, t[2])
-        };
+        let tri = |f: &[f32], base: __m256i, sx: usize, sxy: usize, t: [__m256; 3]| tri8(f, base, sx, sxy, t);
         let c = &self.vel.c;
         let su = n0 + 1;
         let u = tri(
@@ -364,6 +413,29 @@ impl<'a> VelocitySampler<'a> {
         let sxy = sx * (n1 + usize::from(axis == 1));
         tri(&self.vel.c[axis], i[0] + sx * i[1] + sxy * i[2], sx, sxy, t)
     }
+}
+
+/// [`tri`] for eight lanes: gathers of `f` at `base` + the corner strides, lerps in lane order.
+///
+/// # Safety
+/// The CPU must support AVX2 and every corner index must lie inside `f`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn tri8(
+    f: &[f32],
+    base: std::arch::x86_64::__m256i,
+    sx: usize,
+    sxy: usize,
+    t: [std::arch::x86_64::__m256; 3],
+) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let p = f.as_ptr();
+    let at = |off: usize| _mm256_i32gather_ps::<4>(p, _mm256_add_epi32(base, _mm256_set1_epi32(off as i32)));
+    let lerp = |a: __m256, b: __m256, t: __m256| _mm256_add_ps(a, _mm256_mul_ps(t, _mm256_sub_ps(b, a)));
+    let x_lerp = |off: usize| lerp(at(off), at(off + 1), t[0]);
+    let y0 = lerp(x_lerp(0), x_lerp(sx), t[1]);
+    let y1 = lerp(x_lerp(sxy), x_lerp(sxy + sx), t[1]);
+    lerp(y0, y1, t[2])
 }
 
 /// Whether the CPU running this has AVX2 (checked once, cached by the standard library).
@@ -613,6 +685,12 @@ mod tests {
             let batch = s.sample8(&pts);
             for (k, p) in pts.iter().enumerate() {
                 assert_eq!(batch[k].map(f32::to_bits), s.sample(*p).map(f32::to_bits), "{p:?}");
+            }
+            for axis in 0..3 {
+                let comp = s.component8(axis, &pts);
+                for (k, p) in pts.iter().enumerate() {
+                    assert_eq!(comp[k].to_bits(), s.component(axis, *p).to_bits(), "{axis} {p:?}");
+                }
             }
         }
     }

@@ -16,12 +16,22 @@ pub fn backtrace(vel: &VelocitySampler, x: [f32; 3], dt: f32) -> [f32; 3] {
 /// [`backtrace`] given the velocity `u1` at `x` (known exactly at a face centre).
 #[inline]
 pub fn backtrace_from(vel: &VelocitySampler, x: [f32; 3], u1: [f32; 3], dt: f32) -> [f32; 3] {
-    let xm = [
+    step_back(x, vel.sample(midpoint(x, u1, dt)), dt)
+}
+
+/// The RK2 midpoint `x − ½dt·u1`.
+#[inline(always)]
+fn midpoint(x: [f32; 3], u1: [f32; 3], dt: f32) -> [f32; 3] {
+    [
         x[0] - 0.5 * dt * u1[0],
         x[1] - 0.5 * dt * u1[1],
         x[2] - 0.5 * dt * u1[2],
-    ];
-    let u2 = vel.sample(xm);
+    ]
+}
+
+/// The departure point `x − dt·u2`.
+#[inline(always)]
+fn step_back(x: [f32; 3], u2: [f32; 3], dt: f32) -> [f32; 3] {
     [x[0] - dt * u2[0], x[1] - dt * u2[1], x[2] - dt * u2[2]]
 }
 
@@ -49,14 +59,27 @@ pub fn advect_field(
                 let k = row / s[1];
                 let base = row * s[0];
                 face_velocity_row(vel, axis, j, k, periodic, u1);
-                for (i, oi) in o.iter_mut().enumerate() {
-                    if fixed[base + i] != 0 {
-                        *oi = qa[base + i];
-                        continue;
+                // Eight faces at a time (`sample8`/`component8`: the values of the one-face path,
+                // bitwise), the rest one by one; fixed faces keep `q`.
+                let n8 = o.len() / 8 * 8;
+                for i0 in (0..n8).step_by(8) {
+                    let x: [[f32; 3]; 8] = std::array::from_fn(|l| dims.face_pos(axis, i0 + l, j, k));
+                    let xm: [[f32; 3]; 8] = std::array::from_fn(|l| midpoint(x[l], u1[i0 + l], dt));
+                    let u2 = sampler.sample8(&xm);
+                    let xb: [[f32; 3]; 8] = std::array::from_fn(|l| step_back(x[l], u2[l], dt));
+                    let vals = q_sampler.component8(axis, &xb);
+                    for l in 0..8 {
+                        let f = base + i0 + l;
+                        o[i0 + l] = if fixed[f] != 0 { qa[f] } else { vals[l] };
                     }
-                    let x = dims.face_pos(axis, i, j, k);
-                    let xb = backtrace_from(&sampler, x, u1[i], dt);
-                    *oi = q_sampler.component(axis, xb);
+                }
+                for i in n8..o.len() {
+                    o[i] = if fixed[base + i] != 0 {
+                        qa[base + i]
+                    } else {
+                        let x = dims.face_pos(axis, i, j, k);
+                        q_sampler.component(axis, backtrace_from(&sampler, x, u1[i], dt))
+                    };
                 }
             });
     }
