@@ -19,7 +19,7 @@
 
 use crate::error::{SimError, SimResult};
 use crate::fluid::advect::AdvectWorkspace;
-use crate::grid::{det_sum_range, Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
+use crate::grid::{Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -309,7 +309,8 @@ fn neighbour_sum(
 /// One Jacobi sweep on unknown faces (`y = x` elsewhere), in correction form `y = x + r/(1+αD)`
 /// with `r = b − A x` (the same iterate as `D⁻¹(b + α Σ_nbrs x)`, but the rounding of the
 /// reciprocal scales only the shrinking correction, so the sweeps add no bias to Σu, the
-/// momentum); returns `‖r‖²`, the squared residual of the input `x` (deterministic per-row sums).
+/// momentum); returns `(‖r‖², ‖b‖²)`, `r` the residual of the input `x`, `b` over the unknown
+/// faces (deterministic per-row sums).
 #[allow(clippy::too_many_arguments)]
 fn jacobi_sweep(
     dims: &GridDims,
@@ -322,53 +323,62 @@ fn jacobi_sweep(
     b: &[f32],
     x: &[f32],
     y: &mut [f32],
-) -> f64 {
+) -> (f64, f64) {
     let s = dims.face_shape(a);
     let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
-    let partial: Vec<f64> = y
+    // Every interior face takes the branch-free formula (its neighbour rows are always in range:
+    // off a wall side they wrap to some other row); the faces that are not interior unknowns
+    // with six unknown neighbours are then redone by the general path. The residuals go to a row
+    // buffer and are summed afterwards.
+    let partial: Vec<(f64, f64)> = y
         .par_chunks_mut(s[0])
         .enumerate()
-        .map(|(row, o)| {
+        .map_init(Vec::new, |res_row: &mut Vec<f32>, (row, o)| {
             let fr = FaceRow::new(s, len, mask, row);
             let (j, k, base, oy, oz) = (fr.j, fr.k, fr.base, fr.oy, fr.oz);
             let n0 = s[0];
-            let mut rr = 0.0f64;
-            let interior_full = fr.full;
-            if interior_full {
+            res_row.clear();
+            res_row.resize(n0, 0.0);
+            // (On a periodic x-axis the u row's last unknown face wraps to face 0: general path.)
+            let vector = n0 > 2 && len[0] == n0;
+            if vector {
                 let [c, l, r, ym, yp, zm, zp] = fr.interior(x, n0);
                 let bb = &b[base + 1..base + n0 - 1];
                 let (dg, inv) = (1.0 + alpha * 6.0, inv_tab[6]);
-                let oo = &mut o[1..n0 - 1];
+                let (oo, rs) = (&mut o[1..n0 - 1], &mut res_row[1..n0 - 1]);
                 for i in 0..n0 - 2 {
                     let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
                     let res = bb[i] - (dg * c[i] - alpha * sum);
+                    rs[i] = res;
                     oo[i] = c[i] + res * inv;
                 }
-                for i in 0..n0 - 2 {
-                    let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
-                    let res = bb[i] - (dg * c[i] - alpha * sum);
-                    rr += res as f64 * res as f64;
-                }
             }
-            for (i, oi) in o.iter_mut().enumerate() {
-                if interior_full && i > 0 && i + 1 < n0 {
-                    continue;
-                }
+            for i in 0..n0 {
                 let f = base + i;
                 let m = mask[f];
+                if vector && i > 0 && i + 1 < n0 && m == FULL {
+                    continue;
+                }
                 if m & UNKNOWN == 0 {
-                    *oi = x[f];
+                    o[i] = x[f];
+                    res_row[i] = 0.0;
                     continue;
                 }
                 let sum = neighbour_sum(s, len, [i, j, k], f, m, oy, oz, x);
                 let res = b[f] - ((1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum);
-                rr += res as f64 * res as f64;
-                *oi = x[f] + res * inv_tab[diag[f] as usize];
+                res_row[i] = res;
+                o[i] = x[f] + res * inv_tab[diag[f] as usize];
             }
-            rr
+            // `b` is 0 off the unknown faces.
+            let (mut rr, mut bb2) = (0.0f64, 0.0f64);
+            for (r, &bv) in res_row.iter().zip(&b[base..base + n0]) {
+                rr += *r as f64 * *r as f64;
+                bb2 += bv as f64 * bv as f64;
+            }
+            (rr, bb2)
         })
         .collect();
-    partial.iter().sum()
+    partial.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1 + p.1))
 }
 
 /// `out = A·x` on unknown faces, 0 elsewhere; returns `Σ x·out` (deterministic: per-row partial
@@ -513,19 +523,23 @@ pub fn diffuse(
         // iteration. The iterate ping-pongs between `x` and `r` (swapped back at the end); the
         // same residual test on the true residual stops both methods.
         if 6.0 * alpha / (1.0 + 6.0 * alpha) <= JACOBI_RHO {
-            let bnorm = det_sum_range(n, |f| (q[f] as f64).powi(2)).sqrt();
-            if bnorm == 0.0 {
-                continue;
-            }
-            let (mut it, mut in_r, mut prev) = (0, false, f64::INFINITY);
+            let (mut it, mut in_r, mut prev, mut bnorm) = (0, false, f64::INFINITY, 0.0);
             loop {
-                let rr = if in_r {
+                let (rr, bb) = if in_r {
                     jacobi_sweep(&dims, periodic, a, mask, diag, alpha, &inv_tab, q, r, x)
                 } else {
                     jacobi_sweep(&dims, periodic, a, mask, diag, alpha, &inv_tab, q, x, r)
                 };
                 in_r = !in_r;
                 it += 1;
+                if it == 1 {
+                    // ‖b‖ comes with the first sweep; b = 0 means u* = 0 on the unknowns, which
+                    // the sweep leaves as it is (the solution).
+                    bnorm = bb.sqrt();
+                    if bnorm == 0.0 {
+                        break;
+                    }
+                }
                 if !rr.is_finite() {
                     return Err(SimError::Diverged {
                         stage: "viscosity",
@@ -533,10 +547,14 @@ pub fn diffuse(
                         detail: "viscosity solve produced NaN/Inf".into(),
                     });
                 }
-                // `rr` is the residual of the iterate before this sweep; the new one is smaller.
-                // A sweep that no longer halves it has reached the f32 round-off floor (a
-                // tolerance below ~1e-7 cannot be met in f32): stop there, as CG does.
-                if rr.sqrt() <= params.tolerance * bnorm || it >= params.max_iterations || rr > 0.25 * prev {
+                // `rr` is the residual of the iterate before this sweep. The sweep maps residuals
+                // by `r ↦ αN D⁻¹ r` (N: the symmetric 0/1 matrix of unknown neighbours, ‖N‖₂ ≤ 6;
+                // D ≥ 1), so the new iterate's residual is at most 6α·‖r‖: stop once that bound
+                // meets the tolerance. A sweep that no longer halves the residual has reached the
+                // f32 round-off floor (a tolerance below ~1e-7 cannot be met in f32): stop there,
+                // as CG does.
+                let bound = (6.0 * alpha as f64).min(1.0) * rr.sqrt();
+                if bound <= params.tolerance * bnorm || it >= params.max_iterations || rr > 0.25 * prev {
                     break;
                 }
                 prev = rr;
@@ -731,5 +749,40 @@ mod tests {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use std::time::Instant;
+
+    /// Best-of-15 wall time of the viscosity stage on the 64³ smoke plume after 10 steps, inside
+    /// the pool (`cargo test --release -p fiberflow-core --lib viscosity_timings -- --ignored
+    /// --nocapture`).
+    #[test]
+    #[ignore]
+    fn viscosity_timings() {
+        rayon::scope(|_| {
+            let n = 64;
+            let mut sim = crate::Simulation::new(crate::scenes::smoke_plume(n)).unwrap();
+            let dt = crate::scenes::smoke_plume_dt(n);
+            for _ in 0..10 {
+                sim.step(dt).unwrap();
+            }
+            let (geom, nu) = (&sim.geometry, sim.params.fluid.viscosity);
+            let mut scratch = AdvectWorkspace::new(sim.state.fluid.vel.dims);
+            let mut ws = ViscosityWorkspace::default();
+            let params = sim.params.fluid.viscosity_solver.clone();
+            let mut best = f64::MAX;
+            let mut its = 0;
+            for _ in 0..15 {
+                let mut v = sim.state.fluid.vel.clone();
+                let t = Instant::now();
+                its = diffuse(&mut v, &geom.masks, &geom.bc, nu, dt, &params, &mut scratch, &mut ws).unwrap();
+                best = best.min(t.elapsed().as_secs_f64() * 1e3);
+            }
+            println!("viscosity 64³ plume: {best:.2} ms, {its} sweeps/iterations");
+        });
     }
 }
