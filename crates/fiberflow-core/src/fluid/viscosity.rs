@@ -219,37 +219,31 @@ fn nbr_offset(s: [usize; 3], len: [usize; 3], idx: [usize; 3], dir: usize) -> is
     }
 }
 
-/// One row (along x) of a component's faces: its position, the row-constant ±y/±z neighbour
-/// offsets and whether its interior faces are all unknowns with six unknown neighbours (then
-/// they take a branch-free, vectorizable loop; the two end faces take the general one).
+/// One row (along x) of a component's faces: its position and the row-constant ±y/±z
+/// neighbour offsets (wrapping off a wall side too, so that the interior slices below always lie
+/// in range; the mask says which neighbours count).
 struct FaceRow {
     j: usize,
     k: usize,
     base: usize,
     oy: [isize; 2],
     oz: [isize; 2],
-    full: bool,
 }
 
 impl FaceRow {
     #[inline]
-    fn new(s: [usize; 3], len: [usize; 3], mask: &[u8], row: usize) -> Self {
+    fn new(s: [usize; 3], len: [usize; 3], row: usize) -> Self {
         let (j, k) = (row % s[1], row / s[1]);
-        let base = row * s[0];
-        let n0 = s[0];
-        // (On a periodic x-axis the u row's last unknown face wraps to face 0: general path.)
-        let full = n0 > 2 && len[0] == n0 && mask[base + 1..base + n0 - 1].iter().all(|&m| m == FULL);
         Self {
             j,
             k,
-            base,
+            base: row * s[0],
             oy: [nbr_offset(s, len, [0, j, k], 2), nbr_offset(s, len, [0, j, k], 3)],
             oz: [nbr_offset(s, len, [0, j, k], 4), nbr_offset(s, len, [0, j, k], 5)],
-            full,
         }
     }
 
-    /// For a full row: the interior faces of `x` and their −x, +x, −y, +y, −z, +z neighbours.
+    /// The interior faces of `x` and their −x, +x, −y, +y, −z, +z neighbours.
     #[inline]
     fn interior<'a>(&self, x: &'a [f32], n0: usize) -> [&'a [f32]; 7] {
         let b = self.base;
@@ -334,7 +328,7 @@ fn jacobi_sweep(
         .par_chunks_mut(s[0])
         .enumerate()
         .map_init(Vec::new, |res_row: &mut Vec<f32>, (row, o)| {
-            let fr = FaceRow::new(s, len, mask, row);
+            let fr = FaceRow::new(s, len, row);
             let (j, k, base, oy, oz) = (fr.j, fr.k, fr.base, fr.oy, fr.oz);
             let n0 = s[0];
             res_row.clear();
@@ -399,12 +393,14 @@ fn apply(
         .par_chunks_mut(s[0])
         .enumerate()
         .map(|(row, o)| {
-            let fr = FaceRow::new(s, len, mask, row);
+            let fr = FaceRow::new(s, len, row);
             let (j, k, base, oy, oz) = (fr.j, fr.k, fr.base, fr.oy, fr.oz);
-            let mut dot = 0.0f64;
             let n0 = s[0];
-            let interior_full = fr.full;
-            if interior_full {
+            // As in `jacobi_sweep`: the branch-free formula on every interior face, then the
+            // general path for the faces that are not interior unknowns with six unknown
+            // neighbours.
+            let vector = n0 > 2 && len[0] == n0;
+            if vector {
                 let [c, l, r, ym, yp, zm, zp] = fr.interior(x, n0);
                 let dg = 1.0 + alpha * 6.0;
                 let oo = &mut o[1..n0 - 1];
@@ -412,24 +408,24 @@ fn apply(
                     let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
                     oo[i] = dg * c[i] - alpha * sum;
                 }
-                for i in 0..n0 - 2 {
-                    dot += c[i] as f64 * oo[i] as f64;
-                }
             }
-            for (i, oi) in o.iter_mut().enumerate() {
-                if interior_full && i > 0 && i + 1 < n0 {
-                    continue;
-                }
+            for i in 0..n0 {
                 let f = base + i;
                 let m = mask[f];
-                if m & UNKNOWN == 0 {
-                    *oi = 0.0;
+                if vector && i > 0 && i + 1 < n0 && m == FULL {
                     continue;
                 }
-                let sum = neighbour_sum(s, len, [i, j, k], f, m, oy, oz, x);
-                let v = (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum;
-                *oi = v;
-                dot += x[f] as f64 * v as f64;
+                o[i] = if m & UNKNOWN == 0 {
+                    0.0
+                } else {
+                    let sum = neighbour_sum(s, len, [i, j, k], f, m, oy, oz, x);
+                    (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum
+                };
+            }
+            // `out` is 0 off the unknown faces.
+            let mut dot = 0.0f64;
+            for (v, xv) in o.iter().zip(&x[base..base + n0]) {
+                dot += *xv as f64 * *v as f64;
             }
             dot
         })
