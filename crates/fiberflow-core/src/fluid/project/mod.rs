@@ -216,10 +216,14 @@ pub fn project(
         ..
     } = ws;
     let (fine, null) = (&*fine, &*null);
-    divergence_rhs(vel, fine, scale, r);
+    let (bb, max_u) = divergence_rhs(vel, fine, scale, r);
     let means = null.means(fine, r);
-    null.remove_mean(fine, r);
-    let bnorm = dot(r, r).sqrt();
+    let bnorm = if null.is_singular() {
+        null.remove_mean(fine, r);
+        dot(r, r).sqrt()
+    } else {
+        bb.sqrt()
+    };
     if bnorm == 0.0 {
         // Already divergence-free: the pressure is zero (up to a constant on closed domains).
         pressure.par_iter_mut().for_each(|p| *p = 0.0);
@@ -248,7 +252,7 @@ pub fn project(
     // chasing it only amplifies round-off. The relative tolerance applies above that floor.
     const FLOOR: f64 = 1e-6;
     let floor = if params.stop_at_round_off {
-        FLOOR * scale as f64 * vel.max_abs() as f64 * (fine.cells() as f64).sqrt()
+        FLOOR * scale as f64 * max_u as f64 * (fine.cells() as f64).sqrt()
     } else {
         0.0
     };
@@ -376,20 +380,43 @@ fn residual_from_velocity(
     partial.iter().sum()
 }
 
-/// `b_c = −scale · Σ_faces u·n` over fluid cells (`n` outward), 0 in solid cells.
-fn divergence_rhs(vel: &MacVelocity, level: &Level, scale: f32, b: &mut [f32]) {
-    let [nx, ny, _] = vel.dims.n;
-    b.par_chunks_mut(nx * ny).enumerate().for_each(|(k, out)| {
-        for (j, row) in out.chunks_exact_mut(nx).enumerate() {
-            rhs_row(vel, scale, j, k, row);
-            let base = nx * (j + ny * k);
-            for (o, &m) in row.iter_mut().zip(&level.mask[base..base + nx]) {
-                if m & FLUID == 0 {
-                    *o = 0.0;
+/// `b_c = −scale · Σ_faces u·n` over fluid cells (`n` outward), 0 in solid cells. Returns
+/// `(‖b‖², max |u|)` from the same pass (per-slab partial sums in slab order: deterministic;
+/// every face is read by some cell row, so the maximum is over all faces).
+fn divergence_rhs(vel: &MacVelocity, level: &Level, scale: f32, b: &mut [f32]) -> (f64, f32) {
+    let d = vel.dims;
+    let [nx, ny, _] = d.n;
+    let partial: Vec<(f64, f32)> = b
+        .par_chunks_mut(nx * ny)
+        .enumerate()
+        .map(|(k, out)| {
+            let (mut sq, mut max) = (0.0f64, 0.0f32);
+            for (j, row) in out.chunks_exact_mut(nx).enumerate() {
+                rhs_row(vel, scale, j, k, row);
+                let base = nx * (j + ny * k);
+                for (o, &m) in row.iter_mut().zip(&level.mask[base..base + nx]) {
+                    if m & FLUID == 0 {
+                        *o = 0.0;
+                    }
+                    sq += *o as f64 * *o as f64;
+                }
+                let u0 = d.face(0, 0, j, k);
+                let (v0, w0) = (d.face(1, 0, j, k), d.face(2, 0, j, k));
+                let rows = [
+                    &vel.c[0][u0..u0 + nx + 1],
+                    &vel.c[1][v0..v0 + nx],
+                    &vel.c[1][v0 + nx..v0 + 2 * nx],
+                    &vel.c[2][w0..w0 + nx],
+                    &vel.c[2][w0 + nx * ny..w0 + nx * ny + nx],
+                ];
+                for r in rows {
+                    max = r.iter().fold(max, |m, &v| m.max(v.abs()));
                 }
             }
-        }
-    });
+            (sq, max)
+        })
+        .collect();
+    partial.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1.max(p.1)))
 }
 
 /// `u −= k·(p_hi − p_lo)` on every non-fixed face (`k = dt/(ρ·dx)` for a pressure in Pa); outside an
