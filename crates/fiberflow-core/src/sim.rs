@@ -211,7 +211,7 @@ impl Simulation {
         }
         self.state.step += 1;
         self.diagnostics.substeps = substeps;
-        self.update_diagnostics(h);
+        self.update_diagnostics();
         Ok(())
     }
 
@@ -307,12 +307,14 @@ impl Simulation {
             .inspect(|_| {
                 if half_pressure {
                     // The projection solved for the second half of the step's pressure impulse.
-                    fl.pressure.iter_mut().for_each(|p| *p *= 2.0);
+                    fl.pressure.par_iter_mut().for_each(|p| *p *= 2.0);
                 }
             })
         })?;
         fl.record_projection(dt);
-        check_finite(&fl.vel, params.blowup_speed, "pressure", step)?;
+        let max_speed = check_finite(&fl.vel, params.blowup_speed, "pressure", step)?;
+        // The velocity is final for this substep (the stages below do not touch it).
+        diagnostics.cfl = (dt * max_speed / params.grid.dx) as f64;
         timers
             .time("fiber_integrate", || {
                 crate::fibers::integrate::integrate(&mut state.fibers, &params.fibers, &fiber_env, time, dt)
@@ -337,7 +339,7 @@ impl Simulation {
         Ok(())
     }
 
-    fn update_diagnostics(&mut self, h: f32) {
+    fn update_diagnostics(&mut self) {
         let vel = &self.state.fluid.vel;
         let d = vel.dims;
         let rho = self.params.fluid.density as f64;
@@ -395,13 +397,13 @@ impl Simulation {
         diag.kinetic_energy = 0.5 * rho * cell_vol * ke;
         diag.momentum = mom;
         diag.fiber_momentum = self.state.fibers.momentum();
-        diag.cfl = (h * vel.max_abs() / d.dx) as f64;
         diag.max_divergence = fluid::project::max_divergence(vel, &self.geometry.flags);
     }
 }
 
-/// Fail with the stage's name if any velocity is NaN/Inf or above `limit` m/s.
-pub fn check_finite(vel: &crate::grid::MacVelocity, limit: f32, stage: &'static str, step: u64) -> SimResult<()> {
+/// Fail with the stage's name if any velocity is NaN/Inf or above `limit` m/s; else the largest
+/// |u| (m/s).
+pub fn check_finite(vel: &crate::grid::MacVelocity, limit: f32, stage: &'static str, step: u64) -> SimResult<f32> {
     let m = vel.max_abs_checked();
     let bad = m.is_none();
     let m = m.unwrap_or(f32::NAN);
@@ -416,5 +418,5 @@ pub fn check_finite(vel: &crate::grid::MacVelocity, limit: f32, stage: &'static 
             },
         });
     }
-    Ok(())
+    Ok(m)
 }

@@ -351,43 +351,36 @@ pub fn couple(
         let imp = &impulse;
         let nodes = &nodes;
         let scale = -1.0 / (dt * cell_mass);
-        // Per component, the particles whose stencil lies wholly below the middle face layer
-        // and those wholly above it are spread concurrently into the two halves of the field;
-        // the few whose stencil straddles it follow. The split depends only on the data, so
-        // every face receives its contributions in the same order for any thread count.
+        // The particles whose stencils lie wholly below the middle z-layer and those wholly above
+        // it are spread concurrently into the two halves of each component; the few in between
+        // follow. Both kernels reach at most 2.5 cells from a particle (Peskin: layers
+        // ⌊g − ½⌋ − 1 … ⌊g − ½⌋ + 2 for g = z/dx), so 3 cells of margin from the middle layer and
+        // from the z walls (where a periodic stencil would wrap) settle every component at once.
+        // The split depends only on the data, so every face receives its contributions in the
+        // same order for any thread count.
+        let mid = dims.n[2] / 2;
+        let (lo_max, hi_max) = (mid as f32 - 3.0, dims.n[2] as f32 - 3.0);
+        let sides: Vec<u8> = fib
+            .pos
+            .iter()
+            .map(|p| {
+                let g = p[2] / dims.dx;
+                if g >= 3.0 && g < lo_max {
+                    0
+                } else if g - 3.0 >= mid as f32 && g < hi_max {
+                    1
+                } else {
+                    2
+                }
+            })
+            .collect();
         let sums: Vec<(f64, f64)> = force
             .c
             .par_iter_mut()
             .enumerate()
             .map(|(axis, field)| {
                 let fixed = &masks.fixed[axis];
-                let s = dims.face_shape(axis);
-                let sxy = s[0] * s[1];
-                let mid = s[2] / 2;
-                let side = |p: usize| -> u8 {
-                    let (k0, k1) = match nodes.get(p).and_then(Option::as_ref) {
-                        Some(n) => {
-                            let k = n.indices(axis, 2);
-                            (
-                                k.iter().copied().min().unwrap_or(0),
-                                k.iter().copied().max().unwrap_or(0),
-                            )
-                        }
-                        None => {
-                            let st = trilinear_stencil(&dims, axis, fib.pos[p], periodic);
-                            let (a, b) = (st[0].0 as usize / sxy, st[7].0 as usize / sxy);
-                            (a.min(b), a.max(b))
-                        }
-                    };
-                    if k1 < mid {
-                        0
-                    } else if k0 >= mid {
-                        1
-                    } else {
-                        2
-                    }
-                };
-                let sides: Vec<u8> = (0..fib.pos.len()).map(side).collect();
+                let sxy = dims.face_shape(axis)[0] * dims.face_shape(axis)[1];
                 let spread_side = |part: &mut [f32], offset: usize, which: u8| {
                     let (mut free, mut walls) = (0.0f64, 0.0f64);
                     for f in 0..fib.fiber_count() {

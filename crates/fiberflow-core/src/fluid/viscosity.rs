@@ -300,26 +300,61 @@ fn neighbour_sum(
     sum
 }
 
+/// The backward-Euler system of one velocity component: its face layout, stencil tables and
+/// `α = ν·dt/dx²`.
+struct System<'a> {
+    /// Which axis's faces (the component).
+    a: usize,
+    /// Face shape, and the index range that wraps on each axis (`n` when periodic).
+    s: [usize; 3],
+    len: [usize; 3],
+    mask: &'a [u8],
+    diag: &'a [u8],
+    alpha: f32,
+    /// `1/(1 + α·D)` for every D (at most 2 per side, 12 in all).
+    inv_tab: [f32; 13],
+}
+
+impl<'a> System<'a> {
+    fn new(dims: GridDims, periodic: [bool; 3], a: usize, ws: &'a ViscosityWorkspace, alpha: f32) -> Self {
+        let s = dims.face_shape(a);
+        Self {
+            a,
+            s,
+            len: [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] }),
+            mask: &ws.mask[a],
+            diag: &ws.diag[a],
+            alpha,
+            inv_tab: std::array::from_fn(|dd| 1.0 / (1.0 + alpha * dd as f32)),
+        }
+    }
+
+    #[inline]
+    fn inv_diag(&self, f: usize) -> f32 {
+        self.inv_tab[self.diag[f] as usize]
+    }
+
+    /// Weak diffusion: the interior Jacobi contraction `6α/(1+6α)` is at most [`JACOBI_RHO`].
+    fn weak(&self) -> bool {
+        6.0 * self.alpha / (1.0 + 6.0 * self.alpha) <= JACOBI_RHO
+    }
+}
+
 /// One Jacobi sweep on unknown faces (`y = x` elsewhere), in correction form `y = x + r/(1+αD)`
 /// with `r = b − A x` (the same iterate as `D⁻¹(b + α Σ_nbrs x)`, but the rounding of the
 /// reciprocal scales only the shrinking correction, so the sweeps add no bias to Σu, the
 /// momentum); returns `(‖r‖², ‖b‖²)`, `r` the residual of the input `x`, `b` over the unknown
 /// faces (deterministic per-row sums).
-#[allow(clippy::too_many_arguments)]
-fn jacobi_sweep(
-    dims: &GridDims,
-    periodic: [bool; 3],
-    a: usize,
-    mask: &[u8],
-    diag: &[u8],
-    alpha: f32,
-    inv_tab: &[f32; 13],
-    b: &[f32],
-    x: &[f32],
-    y: &mut [f32],
-) -> (f64, f64) {
-    let s = dims.face_shape(a);
-    let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
+fn jacobi_sweep(sys: &System, b: &[f32], x: &[f32], y: &mut [f32]) -> (f64, f64) {
+    let System {
+        s,
+        len,
+        mask,
+        diag,
+        alpha,
+        ref inv_tab,
+        ..
+    } = *sys;
     // Every interior face takes the branch-free formula (its neighbour rows are always in range:
     // off a wall side they wrap to some other row); the faces that are not interior unknowns
     // with six unknown neighbours are then redone by the general path. The residuals go to a row
@@ -377,18 +412,15 @@ fn jacobi_sweep(
 
 /// `out = A·x` on unknown faces, 0 elsewhere; returns `Σ x·out` (deterministic: per-row partial
 /// sums added in row order).
-fn apply(
-    dims: &GridDims,
-    periodic: [bool; 3],
-    a: usize,
-    mask: &[u8],
-    diag: &[u8],
-    alpha: f32,
-    x: &[f32],
-    out: &mut [f32],
-) -> f64 {
-    let s = dims.face_shape(a);
-    let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
+fn apply(sys: &System, x: &[f32], out: &mut [f32]) -> f64 {
+    let System {
+        s,
+        len,
+        mask,
+        diag,
+        alpha,
+        ..
+    } = *sys;
     let partial: Vec<f64> = out
         .par_chunks_mut(s[0])
         .enumerate()
@@ -460,11 +492,9 @@ impl Ptr {
     }
 }
 
-/// Diffuse `vel` implicitly over `dt` with kinematic viscosity `nu` (m²/s). Borrows the
-/// advection scratch fields as CG vectors. Returns the CG iterations summed over components.
-///
-/// Each CG iteration is three passes over the faces: `q = A d` with `d·q`; `x += λd`, `r −= λq`
-/// with `r·z` and `r·r` (`z = r/D` is never stored); `d = z + β d`.
+/// Diffuse `vel` implicitly over `dt` with kinematic viscosity `nu` (m²/s), one component at a
+/// time: Jacobi sweeps for weak diffusion ([`System::weak`]), CG otherwise. Borrows the advection
+/// scratch fields as solver vectors. Returns the sweeps or CG iterations summed over components.
 #[allow(clippy::too_many_arguments)]
 pub fn diffuse(
     vel: &mut MacVelocity,
@@ -487,163 +517,180 @@ pub fn diffuse(
     let periodic = bc.periodic_axes();
     let mut total = 0;
     for a in 0..3 {
-        let (mask, diag) = (&ws.mask[a], &ws.diag[a]);
+        let sys = System::new(dims, periodic, a, ws, alpha);
         let x = &mut vel.c[a];
-        let n = x.len();
-        let s = dims.face_shape(a);
-        let r = &mut scratch.tmp1.c[a];
-        let d = &mut scratch.tmp2.c[a];
-        let q = &mut scratch.src.c[a];
-        // 1/(1 + α·D) for every D (at most 2 per side, 12 in all).
-        let inv_tab: [f32; 13] = std::array::from_fn(|dd| 1.0 / (1.0 + alpha * dd as f32));
-        let inv_diag = |f: usize| inv_tab[diag[f] as usize];
-        // q = b = u* + α R on unknown faces (0 elsewhere).
-        q.par_iter_mut()
-            .zip(x.par_iter())
-            .zip(mask.par_iter())
-            .for_each(|((q, &x), &m)| *q = if m & UNKNOWN != 0 { x } else { 0.0 });
-        let len = [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] });
-        for e in &ws.rhs[a] {
-            let f = (e.face & FACE_BITS) as usize;
-            let idx = [f % s[0], (f / s[0]) % s[1], f / (s[0] * s[1])];
-            let mut add = e.ghost;
-            for (bit, dir) in [(KNOWN_LO, 2 * a), (KNOWN_HI, 2 * a + 1)] {
-                if e.face & bit != 0 {
-                    add += x[(f as isize + nbr_offset(s, len, idx, dir)) as usize];
-                }
-            }
-            q[f] += alpha * add;
-        }
-        // Weak diffusion (`6α/(1+6α)`, the interior Jacobi contraction, ≤ JACOBI_RHO): Jacobi
-        // sweeps converge in a few passes of one sweep each, cheaper than CG's three per
-        // iteration. The iterate ping-pongs between `x` and `r` (swapped back at the end); the
-        // same residual test on the true residual stops both methods.
-        if 6.0 * alpha / (1.0 + 6.0 * alpha) <= JACOBI_RHO {
-            let (mut it, mut in_r, mut prev, mut bnorm) = (0, false, f64::INFINITY, 0.0);
-            loop {
-                let (rr, bb) = if in_r {
-                    jacobi_sweep(&dims, periodic, a, mask, diag, alpha, &inv_tab, q, r, x)
-                } else {
-                    jacobi_sweep(&dims, periodic, a, mask, diag, alpha, &inv_tab, q, x, r)
-                };
-                in_r = !in_r;
-                it += 1;
-                if it == 1 {
-                    // ‖b‖ comes with the first sweep; b = 0 means u* = 0 on the unknowns, which
-                    // the sweep leaves as it is (the solution).
-                    bnorm = bb.sqrt();
-                    if bnorm == 0.0 {
-                        break;
-                    }
-                }
-                if !rr.is_finite() {
-                    return Err(SimError::Diverged {
-                        stage: "viscosity",
-                        step: 0,
-                        detail: "viscosity solve produced NaN/Inf".into(),
-                    });
-                }
-                // `rr` is the residual of the iterate before this sweep. The sweep maps residuals
-                // by `r ↦ αN D⁻¹ r` (N: the symmetric 0/1 matrix of unknown neighbours, ‖N‖₂ ≤ 6;
-                // D ≥ 1), so the new iterate's residual is at most 6α·‖r‖: stop once that bound
-                // meets the tolerance. A sweep that no longer halves the residual has reached the
-                // f32 round-off floor (a tolerance below ~1e-7 cannot be met in f32): stop there,
-                // as CG does.
-                let bound = (6.0 * alpha as f64).min(1.0) * rr.sqrt();
-                if bound <= params.tolerance * bnorm || it >= params.max_iterations || rr > 0.25 * prev {
-                    break;
-                }
-                prev = rr;
-            }
-            if in_r {
-                std::mem::swap(x, r);
-            }
-            total += it;
-            if periodic[a] {
-                crate::fluid::boundary::sync_periodic_layer(x, &dims, a);
-            }
-            continue;
-        }
-        // r = b − A x, d = z = r/D; sums ‖b‖², r·z, ‖r‖².
-        apply(&dims, periodic, a, mask, diag, alpha, x, r);
-        let [bb, mut rz, mut rr] = {
-            let (rp, dp) = (Ptr(r.as_mut_ptr()), Ptr(d.as_mut_ptr()));
-            let q = &*q;
-            fused_sums(n, |range| {
-                // SAFETY: chunk ranges are disjoint and inside r and d.
-                let (rs, ds) = unsafe { (rp.slice(range.clone()), dp.slice(range.clone())) };
-                let mut acc = [0.0f64; 3];
-                for (o, f) in range.enumerate() {
-                    let ri = q[f] - rs[o];
-                    let zi = ri * inv_diag(f);
-                    rs[o] = ri;
-                    ds[o] = zi;
-                    acc[0] += q[f] as f64 * q[f] as f64;
-                    acc[1] += ri as f64 * zi as f64;
-                    acc[2] += ri as f64 * ri as f64;
-                }
-                acc
-            })
+        let (r, d, q) = (&mut scratch.tmp1.c[a], &mut scratch.tmp2.c[a], &mut scratch.src.c[a]);
+        assemble_rhs(&sys, &ws.rhs[a], x, q);
+        total += if sys.weak() {
+            jacobi_solve(&sys, params, q, x, r)?
+        } else {
+            cg_solve(&sys, params, q, x, r, d)?
         };
-        let bnorm = bb.sqrt();
-        if bnorm == 0.0 {
-            continue;
-        }
-        let mut it = 0;
-        loop {
-            let rnorm = rr.sqrt();
-            if rnorm <= params.tolerance * bnorm {
-                break;
-            }
-            if it >= params.max_iterations {
-                if !(rnorm.is_finite()) {
-                    return Err(SimError::Diverged {
-                        stage: "viscosity",
-                        step: 0,
-                        detail: "viscosity solve produced NaN/Inf".into(),
-                    });
-                }
-                break;
-            }
-            let dq = apply(&dims, periodic, a, mask, diag, alpha, d, q);
-            if dq <= 0.0 {
-                break;
-            }
-            let step = (rz / dq) as f32;
-            let [rz_new, rr_new, _] = {
-                let (xp, rp) = (Ptr(x.as_mut_ptr()), Ptr(r.as_mut_ptr()));
-                let (d, q) = (&*d, &*q);
-                fused_sums(n, |range| {
-                    // SAFETY: chunk ranges are disjoint and inside x and r.
-                    let (xs, rs) = unsafe { (xp.slice(range.clone()), rp.slice(range.clone())) };
-                    let mut acc = [0.0f64; 3];
-                    for (o, f) in range.enumerate() {
-                        xs[o] += step * d[f];
-                        let ri = rs[o] - step * q[f];
-                        rs[o] = ri;
-                        acc[0] += ri as f64 * ri as f64 * inv_diag(f) as f64;
-                        acc[1] += ri as f64 * ri as f64;
-                    }
-                    acc
-                })
-            };
-            let beta = (rz_new / rz) as f32;
-            rz = rz_new;
-            rr = rr_new;
-            {
-                let r = &*r;
-                d.par_iter_mut()
-                    .enumerate()
-                    .for_each(|(f, di)| *di = r[f] * inv_diag(f) + beta * *di);
-            }
-            it += 1;
-        }
-        total += it;
         if periodic[a] {
             crate::fluid::boundary::sync_periodic_layer(x, &dims, a);
         }
     }
     Ok(total)
+}
+
+/// `q = b = u* + α R` on unknown faces (0 elsewhere), `u*` = `x`.
+fn assemble_rhs(sys: &System, boundary: &[BoundaryRhs], x: &[f32], q: &mut [f32]) {
+    let (s, len, a) = (sys.s, sys.len, sys.a);
+    q.par_iter_mut()
+        .zip(x.par_iter())
+        .zip(sys.mask.par_iter())
+        .for_each(|((q, &x), &m)| *q = if m & UNKNOWN != 0 { x } else { 0.0 });
+    for e in boundary {
+        let f = (e.face & FACE_BITS) as usize;
+        let idx = [f % s[0], (f / s[0]) % s[1], f / (s[0] * s[1])];
+        let mut add = e.ghost;
+        for (bit, dir) in [(KNOWN_LO, 2 * a), (KNOWN_HI, 2 * a + 1)] {
+            if e.face & bit != 0 {
+                add += x[(f as isize + nbr_offset(s, len, idx, dir)) as usize];
+            }
+        }
+        q[f] += sys.alpha * add;
+    }
+}
+
+fn diverged() -> SimError {
+    SimError::Diverged {
+        stage: "viscosity",
+        step: 0,
+        detail: "viscosity solve produced NaN/Inf".into(),
+    }
+}
+
+/// Jacobi sweeps from `x = u*` for weak diffusion (one pass each, cheaper than CG's three per
+/// iteration). The iterate ping-pongs between `x` and `r` and ends in `x`. Returns the sweeps.
+fn jacobi_solve(
+    sys: &System,
+    params: &ViscosityParams,
+    b: &[f32],
+    x: &mut Vec<f32>,
+    r: &mut Vec<f32>,
+) -> SimResult<usize> {
+    let (mut it, mut in_r, mut prev, mut bnorm) = (0, false, f64::INFINITY, 0.0);
+    loop {
+        let (rr, bb) = if in_r {
+            jacobi_sweep(sys, b, r, x)
+        } else {
+            jacobi_sweep(sys, b, x, r)
+        };
+        in_r = !in_r;
+        it += 1;
+        if it == 1 {
+            // ‖b‖ comes with the first sweep; b = 0 means u* = 0 on the unknowns, which the
+            // sweep leaves as it is (the solution).
+            bnorm = bb.sqrt();
+            if bnorm == 0.0 {
+                break;
+            }
+        }
+        if !rr.is_finite() {
+            return Err(diverged());
+        }
+        // `rr` is the residual of the iterate before this sweep. The sweep maps residuals by
+        // `r ↦ αN D⁻¹ r` (N: the symmetric 0/1 matrix of unknown neighbours, ‖N‖₂ ≤ 6; D ≥ 1), so
+        // the new iterate's residual is at most 6α·‖r‖: stop once that bound meets the
+        // tolerance. A sweep that no longer halves the residual has reached the f32 round-off
+        // floor (a tolerance below ~1e-7 cannot be met in f32): stop there, as CG does.
+        let bound = (6.0 * sys.alpha as f64).min(1.0) * rr.sqrt();
+        if bound <= params.tolerance * bnorm || it >= params.max_iterations || rr > 0.25 * prev {
+            break;
+        }
+        prev = rr;
+    }
+    if in_r {
+        std::mem::swap(x, r);
+    }
+    Ok(it)
+}
+
+/// Jacobi-preconditioned CG from `x = u*`; `r`, `d` and `q` are its vectors (`q` holds `b` on
+/// entry and is reused for `A d`). Each iteration is three passes: `q = A d` with `d·q`;
+/// `x += λd`, `r −= λq` with `r·z` and `r·r` (`z = r/D` is never stored); `d = z + β d`.
+/// Returns the iterations.
+fn cg_solve(
+    sys: &System,
+    params: &ViscosityParams,
+    q: &mut [f32],
+    x: &mut [f32],
+    r: &mut [f32],
+    d: &mut [f32],
+) -> SimResult<usize> {
+    let n = x.len();
+    // r = b − A x, d = z = r/D; sums ‖b‖², r·z, ‖r‖².
+    apply(sys, x, r);
+    let [bb, mut rz, mut rr] = {
+        let (rp, dp) = (Ptr(r.as_mut_ptr()), Ptr(d.as_mut_ptr()));
+        let q = &*q;
+        fused_sums(n, |range| {
+            // SAFETY: chunk ranges are disjoint and inside r and d.
+            let (rs, ds) = unsafe { (rp.slice(range.clone()), dp.slice(range.clone())) };
+            let mut acc = [0.0f64; 3];
+            for (o, f) in range.enumerate() {
+                let ri = q[f] - rs[o];
+                let zi = ri * sys.inv_diag(f);
+                rs[o] = ri;
+                ds[o] = zi;
+                acc[0] += q[f] as f64 * q[f] as f64;
+                acc[1] += ri as f64 * zi as f64;
+                acc[2] += ri as f64 * ri as f64;
+            }
+            acc
+        })
+    };
+    let bnorm = bb.sqrt();
+    if bnorm == 0.0 {
+        return Ok(0);
+    }
+    let mut it = 0;
+    loop {
+        let rnorm = rr.sqrt();
+        if rnorm <= params.tolerance * bnorm {
+            break;
+        }
+        if it >= params.max_iterations {
+            if !(rnorm.is_finite()) {
+                return Err(diverged());
+            }
+            break;
+        }
+        let dq = apply(sys, d, q);
+        if dq <= 0.0 {
+            break;
+        }
+        let step = (rz / dq) as f32;
+        let [rz_new, rr_new, _] = {
+            let (xp, rp) = (Ptr(x.as_mut_ptr()), Ptr(r.as_mut_ptr()));
+            let (d, q) = (&*d, &*q);
+            fused_sums(n, |range| {
+                // SAFETY: chunk ranges are disjoint and inside x and r.
+                let (xs, rs) = unsafe { (xp.slice(range.clone()), rp.slice(range.clone())) };
+                let mut acc = [0.0f64; 3];
+                for (o, f) in range.enumerate() {
+                    xs[o] += step * d[f];
+                    let ri = rs[o] - step * q[f];
+                    rs[o] = ri;
+                    acc[0] += ri as f64 * ri as f64 * sys.inv_diag(f) as f64;
+                    acc[1] += ri as f64 * ri as f64;
+                }
+                acc
+            })
+        };
+        let beta = (rz_new / rz) as f32;
+        rz = rz_new;
+        rr = rr_new;
+        {
+            let r = &*r;
+            d.par_iter_mut()
+                .enumerate()
+                .for_each(|(f, di)| *di = r[f] * sys.inv_diag(f) + beta * *di);
+        }
+        it += 1;
+    }
+    Ok(it)
 }
 
 #[cfg(test)]
@@ -665,16 +712,7 @@ mod tests {
         for a in 0..3 {
             let s = dims.face_shape(a);
             let mut au = vec![0.0f32; dims.faces(a)];
-            apply(
-                &dims,
-                bc.periodic_axes(),
-                a,
-                &ws.mask[a],
-                &ws.diag[a],
-                alpha,
-                &u.c[a],
-                &mut au,
-            );
+            apply(&System::new(dims, bc.periodic_axes(), a, ws, alpha), &u.c[a], &mut au);
             for k in 0..s[2] {
                 for j in 0..s[1] {
                     for i in 0..s[0] {

@@ -93,16 +93,6 @@ pub fn trilinear_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: 
 /// Interpolate one face component at `pos` (the same weights as [`trilinear_stencil`]).
 #[inline]
 pub fn sample_face(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> f32 {
-    // The common all-walls case gets its own copy with the wrap branches compiled out.
-    if periodic == [false; 3] {
-        sample_face_impl(field, dims, axis, pos, [false; 3])
-    } else {
-        sample_face_impl(field, dims, axis, pos, periodic)
-    }
-}
-
-#[inline(always)]
-fn sample_face_impl(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> f32 {
     let inv = 1.0 / dims.dx;
     let s = dims.face_shape(axis);
     let mut c = [(0usize, 0usize, 0.0f32); 3];
@@ -144,15 +134,6 @@ fn trilinear(f: &[f32], c: [(usize, usize, f32); 3], sx: usize, sxy: usize) -> f
 /// with the face and cell-centre coordinates of each axis computed once for all three.
 #[inline]
 pub fn sample_velocity(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
-    if periodic == [false; 3] {
-        sample_velocity_impl(vel, x, [false; 3])
-    } else {
-        sample_velocity_impl(vel, x, periodic)
-    }
-}
-
-#[inline(always)]
-fn sample_velocity_impl(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [f32; 3] {
     let d = &vel.dims;
     let inv = 1.0 / d.dx;
     let mut face = [(0usize, 0usize, 0.0f32); 3];
@@ -488,40 +469,13 @@ fn tri(f: &[f32], base: usize, sx: usize, sxy: usize, t: [f32; 3]) -> f32 {
     y0 + t[2] * (y1 - y0)
 }
 
-/// The velocity at the centre of face `idx` of component `axis` — what [`sample_velocity`] gives
-/// there, computed from the face grid directly: the face's own value, and for each other
-/// component `b` the mean of the four `b`-faces around it (indices `idx[axis]−1, idx[axis]` along
-/// `axis`, `idx[b], idx[b]+1` along `b`). Faces on a domain side along `axis`, and faces next to
-/// the wrap of a periodic axis, fall back to [`sample_velocity`].
-#[inline]
-pub fn face_velocity(vel: &MacVelocity, axis: usize, idx: [usize; 3], periodic: [bool; 3]) -> [f32; 3] {
-    let d = &vel.dims;
-    // On a periodic axis `b` the last b-face row is folded onto face 0 by the sampler.
-    let wraps = (0..3).any(|b| b != axis && periodic[b] && idx[b] + 1 == d.n[b]);
-    if idx[axis] == 0 || idx[axis] >= d.n[axis] || wraps {
-        return sample_velocity(vel, d.face_pos(axis, idx[0], idx[1], idx[2]), periodic);
-    }
-    let mut out = [0.0f32; 3];
-    for (b, o) in out.iter_mut().enumerate() {
-        let f = &vel.c[b];
-        if b == axis {
-            *o = f[d.face(b, idx[0], idx[1], idx[2])];
-            continue;
-        }
-        let s = d.face_shape(b);
-        let stride = [1, s[0], s[0] * s[1]];
-        let mut lo = idx;
-        lo[axis] -= 1;
-        let base = d.face(b, lo[0], lo[1], lo[2]);
-        let (sa, sb) = (stride[axis], stride[b]);
-        *o = 0.25 * ((f[base] + f[base + sa]) + (f[base + sb] + f[base + sa + sb]));
-    }
-    out
-}
-
-/// [`face_velocity`] for every face of the row `(j, k)` of component `axis` (the faces along x),
-/// into `out` (resized to the row's length). The four-face means read contiguous slices; only
-/// the faces that [`face_velocity`] sends to the sampler take it.
+/// The velocity at the centre of every face of the row `(j, k)` of component `axis` (the faces
+/// along x) — what [`sample_velocity`] gives there — into `out` (resized to the row's length),
+/// from the face grid directly: the face's own value, and for each other component `b` the mean
+/// of the four `b`-faces around it (indices `idx[axis]−1, idx[axis]` along `axis`, `idx[b],
+/// idx[b]+1` along `b`), read as contiguous slices. Faces on a domain side along `axis`, and faces
+/// next to the wrap of a periodic axis (where the sampler folds the last b-face row onto face 0),
+/// take [`sample_velocity`].
 pub fn face_velocity_row(
     vel: &MacVelocity,
     axis: usize,
@@ -708,11 +662,9 @@ mod tests {
                         for i in 0..s[0] {
                             let x = d.face_pos(a, i, j, k);
                             let exact = sample_velocity(&v, x, periodic);
-                            let got = face_velocity(&v, a, [i, j, k], periodic);
                             let mut row = Vec::new();
                             face_velocity_row(&v, a, j, k, periodic, &mut row);
                             for b in 0..3 {
-                                assert!((got[b] - exact[b]).abs() < 1e-6, "{a} {i} {j} {k} comp {b}");
                                 assert!((row[i][b] - exact[b]).abs() < 1e-6, "row {a} {i} {j} {k} comp {b}");
                             }
                         }

@@ -7,7 +7,6 @@ pub mod peskin_delta;
 
 pub use flags::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, InflowProfile, Obstacle};
 pub use interp::{
-    face_velocity, face_velocity_row, sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8,
-    VelocitySampler,
+    face_velocity_row, sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8, VelocitySampler,
 };
 pub use mac::{det_sum, det_sum_range, GridDims, MacVelocity};

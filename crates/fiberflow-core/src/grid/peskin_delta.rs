@@ -76,16 +76,6 @@ impl Peskin4Nodes {
         Self { face, centre }
     }
 
-    /// The four node indices along axis `b` of component `axis`'s stencil.
-    #[inline]
-    pub fn indices(&self, axis: usize, b: usize) -> [usize; 4] {
-        if b == axis {
-            self.face[b].0
-        } else {
-            self.centre[b].0
-        }
-    }
-
     /// `(Σ w·field, Σ w²)` over the 64 faces of component `axis`, by separable sums:
     /// `Σ_c wz_c Σ_b wy_b Σ_a wx_a f_abc` and `Σw² = Σwx²·Σwy²·Σwz²` (the same weights as
     /// [`Self::for_each`], with fewer multiplications).
