@@ -421,7 +421,6 @@ mod timing {
     use super::*;
     use crate::fibers::FiberMaterial;
     use crate::grid::{CellFlags, DomainBoundaries};
-    use std::time::Instant;
 
     /// Best-of-15 wall time of the coupling stage for the bench's carpet of 256 × 32 strands
     /// in a swirling 64³ field, both kernels, inside the pool (`cargo test --release -p
@@ -448,22 +447,23 @@ mod timing {
                     .unwrap();
                 let mut force = MacVelocity::zeros(dims);
                 let params = CouplingParams::default();
-                let mut best = f64::MAX;
-                for _ in 0..15 {
-                    let t = Instant::now();
-                    couple(
-                        &mut fibers,
-                        &vel,
-                        &mut force,
-                        &masks,
-                        &params,
-                        [false; 3],
-                        1000.0,
-                        1e-6,
-                        0.01,
-                    );
-                    best = best.min(t.elapsed().as_secs_f64() * 1e3);
-                }
+                let best = crate::timing::best_of_ms(
+                    15,
+                    || (),
+                    |()| {
+                        couple(
+                            &mut fibers,
+                            &vel,
+                            &mut force,
+                            &masks,
+                            &params,
+                            [false; 3],
+                            1000.0,
+                            1e-6,
+                            0.01,
+                        );
+                    },
+                );
                 let np = fibers.pos.len() as f64;
                 println!("{kernel:?}: {best:.3} ms, {:.3} µs/particle", best * 1e3 / np);
             }

@@ -789,7 +789,6 @@ mod tests {
 #[cfg(test)]
 mod timing {
     use super::*;
-    use std::time::Instant;
 
     /// Best-of-15 wall time of the viscosity stage on the 64³ smoke plume after 10 steps, inside
     /// the pool (`cargo test --release -p fiberflow-core --lib viscosity_timings -- --ignored
@@ -808,14 +807,12 @@ mod timing {
             let mut scratch = AdvectWorkspace::new(sim.state.fluid.vel.dims);
             let mut ws = ViscosityWorkspace::default();
             let params = sim.params.fluid.viscosity_solver.clone();
-            let mut best = f64::MAX;
             let mut its = 0;
-            for _ in 0..15 {
-                let mut v = sim.state.fluid.vel.clone();
-                let t = Instant::now();
-                its = diffuse(&mut v, &geom.masks, &geom.bc, nu, dt, &params, &mut scratch, &mut ws).unwrap();
-                best = best.min(t.elapsed().as_secs_f64() * 1e3);
-            }
+            let best = crate::timing::best_of_ms(
+                15,
+                || sim.state.fluid.vel.clone(),
+                |mut v| its = diffuse(&mut v, &geom.masks, &geom.bc, nu, dt, &params, &mut scratch, &mut ws).unwrap(),
+            );
             println!("viscosity 64³ plume: {best:.2} ms, {its} sweeps/iterations");
         });
     }

@@ -449,7 +449,6 @@ pub fn sort_by_cell(set: &mut TracerSet, flags: &CellFlags) {
 mod timing {
     use super::*;
     use crate::grid::GridDims;
-    use std::time::Instant;
 
     /// Best-of-15 wall time of one `advance` of 100 000 tracers through a swirling 64³ field,
     /// inside the pool as in a step (`cargo test --release -p fiberflow-core --lib
@@ -473,12 +472,13 @@ mod timing {
                 let mut set = TracerSet::default();
                 advance(&mut set, &params, &vel, &flags, &bc, 1.0 / 64.0);
                 sort_by_cell(&mut set, &flags);
-                let mut best = f64::MAX;
-                for _ in 0..15 {
-                    let t = Instant::now();
-                    advance(&mut set, &params, &vel, &flags, &bc, 1.0 / 64.0);
-                    best = best.min(t.elapsed().as_secs_f64() * 1e3);
-                }
+                let best = crate::timing::best_of_ms(
+                    15,
+                    || (),
+                    |()| {
+                        advance(&mut set, &params, &vel, &flags, &bc, 1.0 / 64.0);
+                    },
+                );
                 println!("{integrator:?}: {best:.2} ms, {:.1} ns/tracer", best * 1e6 / 1e5);
             }
         });

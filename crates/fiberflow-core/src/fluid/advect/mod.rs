@@ -99,7 +99,6 @@ pub(crate) fn copy_into(dst: &mut MacVelocity, src: &MacVelocity) {
 mod timing {
     use super::*;
     use crate::grid::{CellFlags, DomainBoundaries};
-    use std::time::Instant;
 
     /// Best-of-15 wall time of one semi-Lagrangian and one MacCormack advection of a swirling
     /// field (`N=64 cargo test --release -p fiberflow-core --lib advection_timings -- --ignored
@@ -114,13 +113,11 @@ mod timing {
         vel.fill_with(|a, p| (6.0 * p[(a + 1) % 3]).sin() * 0.8 + 0.2 * p[a]);
         let mut ws = AdvectWorkspace::new(dims);
         for scheme in [AdvectionScheme::SemiLagrangian, AdvectionScheme::MacCormack] {
-            let mut best = f64::MAX;
-            for _ in 0..15 {
-                let mut v = vel.clone();
-                let t = Instant::now();
-                advect(&mut v, &masks, [false; 3], scheme, 1.0 / n as f32, &mut ws).unwrap();
-                best = best.min(t.elapsed().as_secs_f64() * 1e3);
-            }
+            let best = crate::timing::best_of_ms(
+                15,
+                || vel.clone(),
+                |mut v| advect(&mut v, &masks, [false; 3], scheme, 1.0 / n as f32, &mut ws).unwrap(),
+            );
             let faces: usize = (0..3).map(|a| dims.faces(a)).sum();
             println!(
                 "{scheme:?} {n}³: {best:.2} ms ({:.1} ns/face)",
