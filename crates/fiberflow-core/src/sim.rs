@@ -252,19 +252,20 @@ impl Simulation {
             )
         });
         diagnostics.coupling.accumulate(&exchanged);
-        timers.time("body_forces", || {
-            fluid::forces::apply_body_forces(
-                &mut fl.vel,
-                &mut fl.force,
-                &geometry.masks,
-                params.fluid.body_acceleration,
-                dt,
-            )
-        });
+        // Second-order splitting: half of the previous pressure impulse and half of the body
+        // forces before the advection, the other halves after it (see fluid::forces).
         let half_pressure = params.fluid.splitting == fluid::Splitting::HalfPressure && fl.pressure_usable(dt);
+        timers.time("body_forces", || {
+            let g = params.fluid.body_acceleration;
+            if half_pressure {
+                fluid::forces::apply_body_forces_keeping(&mut fl.vel, &fl.force, &geometry.masks, g, 0.5 * dt)
+            } else {
+                fluid::forces::apply_body_forces(&mut fl.vel, &mut fl.force, &geometry.masks, g, dt)
+            }
+        });
         if half_pressure {
             timers.time("pressure_predictor", || {
-                fluid::forces::pressure_predictor(&mut fl.vel, &mut fl.pressure, geometry, params.fluid.density, dt)
+                fluid::forces::pressure_predictor(&mut fl.vel, &fl.pressure, geometry, params.fluid.density, dt)
             });
         }
         timers.time("advection", || {
@@ -277,6 +278,15 @@ impl Simulation {
                 &mut workspace.advect,
             )
         })?;
+        if half_pressure {
+            timers.time("body_forces", || {
+                let g = params.fluid.body_acceleration;
+                fluid::forces::apply_body_forces(&mut fl.vel, &mut fl.force, &geometry.masks, g, 0.5 * dt)
+            });
+            timers.time("pressure_predictor", || {
+                fluid::forces::pressure_predictor(&mut fl.vel, &fl.pressure, geometry, params.fluid.density, dt)
+            });
+        }
         diagnostics.viscosity_iterations = timers.time("viscosity", || {
             fluid::viscosity::diffuse(
                 &mut fl.vel,
@@ -293,7 +303,13 @@ impl Simulation {
             fluid::boundary::enforce(&mut fl.vel, &geometry.masks, &geometry.bc)
         });
         diagnostics.pressure = timers.time("pressure", || {
-            fluid::project::project(
+            // After the predictor's two halves the projection solves for the pressure increment.
+            let unknown = if half_pressure {
+                fluid::project::PressureUnknown::Increment
+            } else {
+                fluid::project::PressureUnknown::Pressure
+            };
+            fluid::project::project_with(
                 &mut fl.vel,
                 &mut fl.pressure,
                 &geometry.flags,
@@ -303,13 +319,8 @@ impl Simulation {
                 dt,
                 &params.fluid.pressure,
                 &mut workspace.pressure,
+                unknown,
             )
-            .inspect(|_| {
-                if half_pressure {
-                    // The projection solved for the second half of the step's pressure impulse.
-                    fl.pressure.par_iter_mut().for_each(|p| *p *= 2.0);
-                }
-            })
         })?;
         fl.record_projection(dt);
         let max_speed = check_finite(&fl.vel, params.blowup_speed, "pressure", step)?;

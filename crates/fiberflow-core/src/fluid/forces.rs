@@ -1,7 +1,16 @@
 //! Body forces: a uniform acceleration `g` (gravity, buoyancy, a driving pressure gradient; m/s²)
 //! plus the per-face force-density accumulator (m/s², i.e. force per unit mass of fluid) that the
 //! coupling and users write into. Explicit Euler: `u += dt·(g_axis + f)` on every face that is not
-//! fixed. The accumulator is cleared afterwards.
+//! fixed. The accumulator is cleared after the last part of a step's forcing.
+//!
+//! With the second-order splitting ([`pressure_predictor`]) the step applies the body forces in
+//! two halves, each with half of the last pressure impulse: `dt/2` before the advection and `dt/2`
+//! after it (before the viscosity), so that the forces act at the midpoint of the trajectories as
+//! the pressure does. A fluid at rest in hydrostatic balance then advects and diffuses exactly
+//! nothing and stays at rest. With the whole `g·dt` before the advection, the advected field jumps
+//! by `g·dt` at the walls and the pressure there came out ~`g·dt²/dx` wrong (1% in the test
+//! `closed_box_under_gravity_stays_at_rest_with_hydrostatic_pressure`); with an unbalanced `g·dt`
+//! under the viscosity, the no-slip side walls shear it into a current that grows every step.
 
 use crate::fluid::FluidGeometry;
 use crate::grid::{FaceMasks, MacVelocity};
@@ -30,16 +39,41 @@ pub fn apply_body_forces(
     }
 }
 
+/// Apply `gravity` and the accumulated `force` (m/s²) for `dt` seconds and keep `force` for a
+/// later part of the same step.
+pub fn apply_body_forces_keeping(
+    vel: &mut MacVelocity,
+    force: &MacVelocity,
+    masks: &FaceMasks,
+    gravity: [f32; 3],
+    dt: f32,
+) {
+    for axis in 0..3 {
+        let g = gravity[axis];
+        vel.c[axis]
+            .par_iter_mut()
+            .zip(force.c[axis].par_iter())
+            .zip(masks.fixed[axis].par_iter())
+            .for_each(|((u, &f), &fx)| {
+                if fx == 0 {
+                    *u += dt * (g + f);
+                }
+            });
+    }
+}
+
 /// Second-order pressure splitting (an incremental pressure-correction step, cf. van Kan 1986,
-/// adapted to semi-Lagrangian advection): the velocity that is advected gets half of the last
-/// step's pressure impulse, `u −= (dt/2ρ)∇pⁿ⁻¹`, so that the pressure acts at the midpoint of each
-/// trajectory instead of only at its end; the projection then supplies the other half at the
-/// arrival point. Removes the O(dt) energy error of plain Chorin splitting in vortical flow.
-/// `pressure` is halved here (it becomes the projection's warm start for that half) and doubled
-/// back after the projection, so it is always in Pa.
-pub fn pressure_predictor(vel: &mut MacVelocity, pressure: &mut [f32], geom: &FluidGeometry, density: f32, dt: f32) {
+/// adapted to semi-Lagrangian advection): the last step's pressure impulse `(dt/ρ)∇pⁿ⁻¹` is
+/// applied in two halves, this function applying one half `u −= (dt/2ρ)∇pⁿ⁻¹`: one before the
+/// advection (so that the pressure acts at the midpoint of each trajectory instead of only at its
+/// end, which removes the O(dt) energy error of plain Chorin splitting in vortical flow) and one
+/// after it, before the viscosity. The projection then solves for the increment `pⁿ − pⁿ⁻¹`
+/// ([`crate::fluid::project::PressureUnknown::Increment`]). With the body forces split the same
+/// way, a fluid in hydrostatic balance sees `g − ∇p/ρ = 0` before both the advection and the
+/// viscosity and stays exactly at rest. (Solving for a half pressure and doubling it instead lets
+/// a pressure error flip sign every step and never decay, `pⁿ − p = −(pⁿ⁻¹ − p)` at rest.)
+pub fn pressure_predictor(vel: &mut MacVelocity, pressure: &[f32], geom: &FluidGeometry, density: f32, dt: f32) {
     let k = 0.5 * dt as f64 / (density as f64 * vel.dims.dx as f64);
     crate::fluid::project::apply_gradient(vel, pressure, &geom.masks, &geom.bc, k);
     crate::fluid::boundary::sync_periodic(vel, &geom.bc);
-    pressure.par_iter_mut().for_each(|p| *p *= 0.5);
 }

@@ -152,6 +152,17 @@ impl PressureWorkspace {
     }
 }
 
+/// What [`project_with`] solves for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PressureUnknown {
+    /// The pressure itself: `pressure` is the warm start on entry and the solution on exit.
+    Pressure,
+    /// An increment over `pressure`, whose impulse the caller has already applied to `vel` (the
+    /// second-order splitting, [`crate::fluid::forces::pressure_predictor`]): the solve starts
+    /// from a zero increment and adds the result to `pressure`.
+    Increment,
+}
+
 /// Project `vel` onto divergence-free fields. `pressure` (Pa, one value per cell) is the warm
 /// start on entry and the solution on exit. Fixed faces are never modified.
 #[allow(clippy::too_many_arguments)]
@@ -165,6 +176,34 @@ pub fn project(
     dt: f32,
     params: &PressureParams,
     ws: &mut PressureWorkspace,
+) -> SimResult<SolveStats> {
+    project_with(
+        vel,
+        pressure,
+        flags,
+        masks,
+        bc,
+        density,
+        dt,
+        params,
+        ws,
+        PressureUnknown::Pressure,
+    )
+}
+
+/// [`project`], solving for the pressure or for an increment over it.
+#[allow(clippy::too_many_arguments)]
+pub fn project_with(
+    vel: &mut MacVelocity,
+    pressure: &mut [f32],
+    flags: &CellFlags,
+    masks: &FaceMasks,
+    bc: &DomainBoundaries,
+    density: f32,
+    dt: f32,
+    params: &PressureParams,
+    ws: &mut PressureWorkspace,
+    unknown: PressureUnknown,
 ) -> SimResult<SolveStats> {
     let dims = flags.dims;
     if vel.dims.n != dims.n {
@@ -225,8 +264,10 @@ pub fn project(
         bb.sqrt()
     };
     if bnorm == 0.0 {
-        // Already divergence-free: the pressure is zero (up to a constant on closed domains).
-        pressure.par_iter_mut().for_each(|p| *p = 0.0);
+        // Already divergence-free: no gradient to apply (zero up to a constant on closed domains).
+        if unknown == PressureUnknown::Pressure {
+            pressure.par_iter_mut().for_each(|p| *p = 0.0);
+        }
         return Ok(SolveStats {
             iterations: 0,
             residual: 0.0,
@@ -243,10 +284,15 @@ pub fn project(
             target: params.tolerance,
         });
     }
-    x.par_iter_mut()
-        .zip(pressure.par_iter())
-        .for_each(|(x, &p)| *x = p as f64);
-    null.remove_mean(fine, x);
+    match unknown {
+        PressureUnknown::Pressure => {
+            x.par_iter_mut()
+                .zip(pressure.par_iter())
+                .for_each(|(x, &p)| *x = p as f64);
+            null.remove_mean(fine, x);
+        }
+        PressureUnknown::Increment => x.par_iter_mut().for_each(|x| *x = 0.0),
+    }
     // Round-off floor: f32 velocities carry flux errors of ~1e-7·max|u| per cell, so a residual
     // below `FLOOR·scale·max|u|·√N` (an RMS divergence of FLOOR·max|u|/dx) is unreachable and
     // chasing it only amplifies round-off. The relative tolerance applies above that floor.
@@ -271,10 +317,14 @@ pub fn project(
         let true_residual = |x: &[f64], out: &mut [f32]| residual_from_velocity(vel, fine, scale, null, &means, x, out);
         // A warm start worse than zero (e.g. the pressure of an impulsive projection at a much
         // smaller dt) is dropped: starting from it would only cost accuracy and iterations.
-        let mut rr0 = true_residual(x, r);
-        if rr0 > bnorm * bnorm {
-            x.par_iter_mut().for_each(|v| *v = 0.0);
+        // From a zero increment the residual is `b`, already in `r`.
+        let mut rr0 = bnorm * bnorm;
+        if unknown == PressureUnknown::Pressure {
             rr0 = true_residual(x, r);
+            if rr0 > bnorm * bnorm {
+                x.par_iter_mut().for_each(|v| *v = 0.0);
+                rr0 = true_residual(x, r);
+            }
         }
         match params.solver {
             PressureSolver::Pcg => {
@@ -308,10 +358,16 @@ pub fn project(
     null.remove_mean(fine, x);
     apply_gradient(vel, x, masks, bc, dt as f64 / (density as f64 * dx as f64));
     sync_periodic(vel, bc);
-    pressure
-        .par_iter_mut()
-        .zip(x.par_iter())
-        .for_each(|(p, &x)| *p = x as f32);
+    match unknown {
+        PressureUnknown::Pressure => pressure
+            .par_iter_mut()
+            .zip(x.par_iter())
+            .for_each(|(p, &x)| *p = x as f32),
+        PressureUnknown::Increment => pressure
+            .par_iter_mut()
+            .zip(x.par_iter())
+            .for_each(|(p, &x)| *p = (x + *p as f64) as f32),
+    }
     Ok(stats)
 }
 
