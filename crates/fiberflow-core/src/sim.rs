@@ -255,19 +255,14 @@ impl Simulation {
         // Second-order splitting: half of the previous pressure impulse and half of the body
         // forces before the advection, the other halves after it (see fluid::forces).
         let half_pressure = params.fluid.splitting == fluid::Splitting::HalfPressure && fl.pressure_usable(dt);
+        let (g, rho) = (params.fluid.body_acceleration, params.fluid.density);
         timers.time("body_forces", || {
-            let g = params.fluid.body_acceleration;
             if half_pressure {
-                fluid::forces::apply_body_forces_keeping(&mut fl.vel, &fl.force, &geometry.masks, g, 0.5 * dt)
+                fluid::forces::half_step_forcing(&mut fl.vel, &mut fl.force, &fl.pressure, geometry, g, rho, dt, false)
             } else {
                 fluid::forces::apply_body_forces(&mut fl.vel, &mut fl.force, &geometry.masks, g, dt)
             }
         });
-        if half_pressure {
-            timers.time("pressure_predictor", || {
-                fluid::forces::pressure_predictor(&mut fl.vel, &fl.pressure, geometry, params.fluid.density, dt)
-            });
-        }
         timers.time("advection", || {
             fluid::advect::advect(
                 &mut fl.vel,
@@ -280,11 +275,7 @@ impl Simulation {
         })?;
         if half_pressure {
             timers.time("body_forces", || {
-                let g = params.fluid.body_acceleration;
-                fluid::forces::apply_body_forces(&mut fl.vel, &mut fl.force, &geometry.masks, g, 0.5 * dt)
-            });
-            timers.time("pressure_predictor", || {
-                fluid::forces::pressure_predictor(&mut fl.vel, &fl.pressure, geometry, params.fluid.density, dt)
+                fluid::forces::half_step_forcing(&mut fl.vel, &mut fl.force, &fl.pressure, geometry, g, rho, dt, true)
             });
         }
         diagnostics.viscosity_iterations = timers.time("viscosity", || {

@@ -39,29 +39,6 @@ pub fn apply_body_forces(
     }
 }
 
-/// Apply `gravity` and the accumulated `force` (m/s²) for `dt` seconds and keep `force` for a
-/// later part of the same step.
-pub fn apply_body_forces_keeping(
-    vel: &mut MacVelocity,
-    force: &MacVelocity,
-    masks: &FaceMasks,
-    gravity: [f32; 3],
-    dt: f32,
-) {
-    for axis in 0..3 {
-        let g = gravity[axis];
-        vel.c[axis]
-            .par_iter_mut()
-            .zip(force.c[axis].par_iter())
-            .zip(masks.fixed[axis].par_iter())
-            .for_each(|((u, &f), &fx)| {
-                if fx == 0 {
-                    *u += dt * (g + f);
-                }
-            });
-    }
-}
-
 /// Second-order pressure splitting (an incremental pressure-correction step, cf. van Kan 1986,
 /// adapted to semi-Lagrangian advection): the last step's pressure impulse `(dt/ρ)∇pⁿ⁻¹` is
 /// applied in two halves, this function applying one half `u −= (dt/2ρ)∇pⁿ⁻¹`: one before the
@@ -75,5 +52,30 @@ pub fn apply_body_forces_keeping(
 pub fn pressure_predictor(vel: &mut MacVelocity, pressure: &[f32], geom: &FluidGeometry, density: f32, dt: f32) {
     let k = 0.5 * dt as f64 / (density as f64 * vel.dims.dx as f64);
     crate::fluid::project::apply_gradient(vel, pressure, &geom.masks, &geom.bc, k);
+    crate::fluid::boundary::sync_periodic(vel, &geom.bc);
+}
+
+/// One half of a step's forcing under the second-order splitting, in one pass over the faces:
+/// the body forces for `dt/2` ([`apply_body_forces`]; `clear` zeroes the accumulator afterwards)
+/// and half of the last pressure impulse ([`pressure_predictor`]).
+#[allow(clippy::too_many_arguments)]
+pub fn half_step_forcing(
+    vel: &mut MacVelocity,
+    force: &mut MacVelocity,
+    pressure: &[f32],
+    geom: &FluidGeometry,
+    gravity: [f32; 3],
+    density: f32,
+    dt: f32,
+    clear: bool,
+) {
+    let k = 0.5 * dt as f64 / (density as f64 * vel.dims.dx as f64);
+    let forcing = crate::fluid::project::Forcing {
+        force,
+        gravity,
+        h: 0.5 * dt,
+        clear,
+    };
+    crate::fluid::project::apply_forcing_and_gradient(vel, pressure, &geom.masks, &geom.bc, k, Some(forcing));
     crate::fluid::boundary::sync_periodic(vel, &geom.bc);
 }

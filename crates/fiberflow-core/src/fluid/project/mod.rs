@@ -485,6 +485,30 @@ pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
     bc: &DomainBoundaries,
     k: f64,
 ) {
+    apply_forcing_and_gradient(vel, p, masks, bc, k, None);
+}
+
+/// Body forces fused into [`apply_gradient`]: `u += h·(g_axis + f)` on each non-fixed face just
+/// before its gradient update (the same f32 operations as the two passes one after the other).
+pub(crate) struct Forcing<'a> {
+    /// The per-face force-density accumulator `f` (m/s²).
+    pub force: &'a mut MacVelocity,
+    pub gravity: [f32; 3],
+    /// Time over which the forces act (s).
+    pub h: f32,
+    /// Zero the accumulator afterwards (on every face).
+    pub clear: bool,
+}
+
+/// [`apply_gradient`], with the body forces of `forcing` (if any) applied first in the same pass.
+pub(crate) fn apply_forcing_and_gradient<T: Copy + Into<f64> + Sync>(
+    vel: &mut MacVelocity,
+    p: &[T],
+    masks: &FaceMasks,
+    bc: &DomainBoundaries,
+    k: f64,
+    mut forcing: Option<Forcing<'_>>,
+) {
     let d = vel.dims;
     let n = d.n;
     let periodic = bc.periodic_axes();
@@ -492,76 +516,94 @@ pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
     for axis in 0..3 {
         let s = d.face_shape(axis);
         let fixed = &masks.fixed[axis];
-        vel.c[axis]
-            .par_chunks_mut(s[0])
-            .zip(fixed.par_chunks(s[0]))
-            .enumerate()
-            .for_each(|(row, (out, fx))| {
-                let j = row % s[1];
-                let kk = row / s[1];
-                let update = |o: &mut f32, p_lo: f64, p_hi: f64| *o = (*o as f64 - k * (p_hi - p_lo)) as f32;
-                if axis == 0 {
-                    let pr = cell_row(j, kk);
-                    let n0 = n[0];
-                    let wrap = periodic[0];
-                    for i in 0..s[0] {
-                        if fx[i] != 0 {
-                            continue;
-                        }
-                        let p_lo = if i > 0 {
-                            pr[i - 1].into()
-                        } else if wrap {
-                            pr[n0 - 1].into()
-                        } else {
-                            0.0
-                        };
-                        let p_hi = if i < n0 {
-                            pr[i].into()
-                        } else if wrap {
-                            pr[0].into()
-                        } else {
-                            0.0
-                        };
-                        update(&mut out[i], p_lo, p_hi);
+        let (g, h, clear) = forcing
+            .as_ref()
+            .map_or((0.0, 0.0, false), |f| (f.gravity[axis], f.h, f.clear));
+        let kernel = |row: usize, out: &mut [f32], fx: &[u8], mut frow: Option<&mut [f32]>| {
+            let j = row % s[1];
+            let kk = row / s[1];
+            if let Some(f) = frow.as_deref() {
+                for i in 0..s[0] {
+                    if fx[i] == 0 {
+                        out[i] += h * (g + f[i]);
                     }
+                }
+            }
+            if clear {
+                if let Some(f) = frow.as_deref_mut() {
+                    f.fill(0.0);
+                }
+            }
+            let update = |o: &mut f32, p_lo: f64, p_hi: f64| *o = (*o as f64 - k * (p_hi - p_lo)) as f32;
+            if axis == 0 {
+                let pr = cell_row(j, kk);
+                let n0 = n[0];
+                let wrap = periodic[0];
+                for i in 0..s[0] {
+                    if fx[i] != 0 {
+                        continue;
+                    }
+                    let p_lo = if i > 0 {
+                        pr[i - 1].into()
+                    } else if wrap {
+                        pr[n0 - 1].into()
+                    } else {
+                        0.0
+                    };
+                    let p_hi = if i < n0 {
+                        pr[i].into()
+                    } else if wrap {
+                        pr[0].into()
+                    } else {
+                        0.0
+                    };
+                    update(&mut out[i], p_lo, p_hi);
+                }
+            } else {
+                // Face index `f` along `axis`: between cell rows f−1 and f.
+                let f = if axis == 1 { j } else { kk };
+                let at = |g: usize| if axis == 1 { cell_row(g, kk) } else { cell_row(j, g) };
+                let lo = if f > 0 {
+                    Some(at(f - 1))
+                } else if periodic[axis] {
+                    Some(at(n[axis] - 1))
                 } else {
-                    // Face index `f` along `axis`: between cell rows f−1 and f.
-                    let f = if axis == 1 { j } else { kk };
-                    let at = |g: usize| if axis == 1 { cell_row(g, kk) } else { cell_row(j, g) };
-                    let lo = if f > 0 {
-                        Some(at(f - 1))
-                    } else if periodic[axis] {
-                        Some(at(n[axis] - 1))
-                    } else {
-                        None
-                    };
-                    let hi = if f < n[axis] {
-                        Some(at(f))
-                    } else if periodic[axis] {
-                        Some(at(0))
-                    } else {
-                        None
-                    };
-                    match (lo, hi) {
-                        (Some(lo), Some(hi)) => {
-                            for i in 0..s[0] {
-                                if fx[i] == 0 {
-                                    update(&mut out[i], lo[i].into(), hi[i].into());
-                                }
+                    None
+                };
+                let hi = if f < n[axis] {
+                    Some(at(f))
+                } else if periodic[axis] {
+                    Some(at(0))
+                } else {
+                    None
+                };
+                match (lo, hi) {
+                    (Some(lo), Some(hi)) => {
+                        for i in 0..s[0] {
+                            if fx[i] == 0 {
+                                update(&mut out[i], lo[i].into(), hi[i].into());
                             }
                         }
-                        _ => {
-                            for i in 0..s[0] {
-                                if fx[i] == 0 {
-                                    let p_lo = lo.map_or(0.0, |r| r[i].into());
-                                    let p_hi = hi.map_or(0.0, |r| r[i].into());
-                                    update(&mut out[i], p_lo, p_hi);
-                                }
+                    }
+                    _ => {
+                        for i in 0..s[0] {
+                            if fx[i] == 0 {
+                                let p_lo = lo.map_or(0.0, |r| r[i].into());
+                                let p_hi = hi.map_or(0.0, |r| r[i].into());
+                                update(&mut out[i], p_lo, p_hi);
                             }
                         }
                     }
                 }
-            });
+            }
+        };
+        let rows = vel.c[axis].par_chunks_mut(s[0]).zip(fixed.par_chunks(s[0])).enumerate();
+        match forcing.as_mut() {
+            Some(f) => rows
+                .zip(f.force.c[axis].par_chunks_mut(s[0]))
+                .for_each(|((row, (out, fx)), frow)| kernel(row, out, fx, Some(frow))),
+            None => rows.for_each(|(row, (out, fx))| kernel(row, out, fx, None)),
+        }
     }
 }
 
