@@ -19,6 +19,18 @@ fn table(csv: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// A chain of linear springs `k` (N/m) with damping `c` (N·s/m) and no bending.
+fn spring_chain(linear_density: f32, k: f32, c: f32) -> FiberMaterial {
+    FiberMaterial {
+        linear_density,
+        radius: 1e-3,
+        stretch: StretchStiffness::SpringConstant(k),
+        stretch_damping: c,
+        bending_stiffness: 0.0,
+        ..Default::default()
+    }
+}
+
 fn env() -> FiberEnvironment<'static> {
     FiberEnvironment {
         extent: [4.0, 4.0, 4.0],
@@ -34,14 +46,7 @@ fn hanging_spring_chain_rests_at_the_tabulated_tensions_and_lengths() {
     let (n, m, g, k, l0) = (10usize, 0.01f32, 9.81f32, 10.0f32, 0.1f32);
     let top = 3.5f32;
     let pts: Vec<[f32; 3]> = (0..=n).map(|i| [2.0, 2.0, top - i as f32 * l0]).collect();
-    let mat = FiberMaterial {
-        linear_density: m / l0,
-        radius: 1e-3,
-        stretch: StretchStiffness::SpringConstant(k),
-        stretch_damping: 0.2,
-        bending_stiffness: 0.0,
-        ..Default::default()
-    };
+    let mat = spring_chain(m / l0, k, 0.2);
     let mut fibers = FiberSet::new();
     let f = fibers.add_fiber_with_rest_lengths(&pts, &vec![l0; n], mat).unwrap();
     fibers.pin(f, 0).unwrap();
@@ -106,14 +111,7 @@ fn beaded_string_frequency(mode: usize, transverse: bool, periods: f64, omega_gu
             }
         })
         .collect();
-    let mat = FiberMaterial {
-        linear_density: m / a,
-        radius: 1e-3,
-        stretch: StretchStiffness::SpringConstant(k),
-        stretch_damping: 0.0,
-        bending_stiffness: 0.0,
-        ..Default::default()
-    };
+    let mat = spring_chain(m / a, k, 0.0);
     let mut fibers = FiberSet::new();
     let f = fibers.add_fiber_with_rest_lengths(&pts, &vec![l0; n + 1], mat).unwrap();
     fibers.pin(f, 0).unwrap();

@@ -18,32 +18,31 @@ pub fn enforce(vel: &mut MacVelocity, masks: &FaceMasks, bc: &DomainBoundaries) 
         let s = dims.face_shape(axis);
         let field = &mut vel.c[axis];
         let fixed = &masks.fixed[axis];
-        // Interior and boundary fixed faces.
-        field
-            .par_chunks_mut(s[0])
-            .zip(fixed.par_chunks(s[0]))
-            .enumerate()
-            .for_each(|(row, (out, fx))| {
-                let j = row % s[1];
-                let k = row / s[1];
-                for i in 0..s[0] {
-                    if fx[i] == 0 {
-                        continue;
-                    }
-                    let idx = [i, j, k];
-                    let f = idx[axis];
-                    out[i] = if f == 0 || f == dims.n[axis] {
-                        let face = Face::ALL[2 * axis + usize::from(f == dims.n[axis])];
-                        if bc.get(face).fixes_normal() {
-                            bc.wall_velocity(face, axis, dims.face_pos(axis, i, j, k), extent)
-                        } else {
-                            0.0
-                        }
+        // Interior and boundary fixed faces (only those: a few percent of the faces).
+        let list = &masks.fixed_list[axis];
+        let values: Vec<(u32, f32)> = list
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&idx| {
+                let q = idx as usize;
+                let (i, j, k) = (q % s[0], (q / s[0]) % s[1], q / (s[0] * s[1]));
+                let f = [i, j, k][axis];
+                let v = if f == 0 || f == dims.n[axis] {
+                    let face = Face::ALL[2 * axis + usize::from(f == dims.n[axis])];
+                    if bc.get(face).fixes_normal() {
+                        bc.wall_velocity(face, axis, dims.face_pos(axis, i, j, k), extent)
                     } else {
                         0.0
-                    };
-                }
-            });
+                    }
+                } else {
+                    0.0
+                };
+                (idx, v)
+            })
+            .collect();
+        for (idx, v) in values {
+            field[idx as usize] = v;
+        }
         // Outflow faces: zero normal gradient. Periodic: copy face 0 onto face n.
         for side in 0..2 {
             let face = Face::ALL[2 * axis + side];

@@ -273,6 +273,9 @@ impl CellFlags {
 pub struct FaceMasks {
     /// `fixed[axis][face] = 1` when that face's normal velocity is prescribed.
     pub fixed: [Vec<u8>; 3],
+    /// The indices of the fixed faces of each component, in increasing order (boundary
+    /// enforcement visits only these).
+    pub fixed_list: [Vec<u32>; 3],
 }
 
 impl FaceMasks {
@@ -332,9 +335,16 @@ impl FaceMasks {
             }
             m
         };
-        Self {
-            fixed: [mk(0), mk(1), mk(2)],
-        }
+        let fixed = [mk(0), mk(1), mk(2)];
+        let fixed_list = std::array::from_fn(|a| {
+            let m: &Vec<u8> = &fixed[a];
+            m.iter()
+                .enumerate()
+                .filter(|(_, &f)| f != 0)
+                .map(|(i, _)| u32::try_from(i).expect("fewer than 2³² faces"))
+                .collect()
+        });
+        Self { fixed, fixed_list }
     }
 }
 

@@ -522,11 +522,11 @@ pub(crate) fn apply_forcing_and_gradient<T: Copy + Into<f64> + Sync>(
         let kernel = |row: usize, out: &mut [f32], fx: &[u8], mut frow: Option<&mut [f32]>| {
             let j = row % s[1];
             let kk = row / s[1];
+            // Branch-free inner loops (selects, so they vectorize): fixed faces keep their value.
             if let Some(f) = frow.as_deref() {
-                for i in 0..s[0] {
-                    if fx[i] == 0 {
-                        out[i] += h * (g + f[i]);
-                    }
+                for ((o, &f), &fx) in out.iter_mut().zip(f).zip(fx) {
+                    let forced = *o + h * (g + f);
+                    *o = if fx == 0 { forced } else { *o };
                 }
             }
             if clear {
@@ -534,31 +534,31 @@ pub(crate) fn apply_forcing_and_gradient<T: Copy + Into<f64> + Sync>(
                     f.fill(0.0);
                 }
             }
-            let update = |o: &mut f32, p_lo: f64, p_hi: f64| *o = (*o as f64 - k * (p_hi - p_lo)) as f32;
+            let update = |o: &mut f32, fx: u8, p_lo: f64, p_hi: f64| {
+                let v = (*o as f64 - k * (p_hi - p_lo)) as f32;
+                *o = if fx == 0 { v } else { *o };
+            };
             if axis == 0 {
                 let pr = cell_row(j, kk);
                 let n0 = n[0];
                 let wrap = periodic[0];
-                for i in 0..s[0] {
-                    if fx[i] != 0 {
-                        continue;
+                let edge = |i: usize| -> f64 {
+                    if wrap {
+                        pr[if i == 0 { n0 - 1 } else { 0 }].into()
+                    } else {
+                        0.0
                     }
-                    let p_lo = if i > 0 {
-                        pr[i - 1].into()
-                    } else if wrap {
-                        pr[n0 - 1].into()
-                    } else {
-                        0.0
-                    };
-                    let p_hi = if i < n0 {
-                        pr[i].into()
-                    } else if wrap {
-                        pr[0].into()
-                    } else {
-                        0.0
-                    };
-                    update(&mut out[i], p_lo, p_hi);
+                };
+                // Faces 1..n0−1 lie between cells i−1 and i; faces 0 and n0 on the domain sides.
+                update(&mut out[0], fx[0], edge(0), pr[0].into());
+                for ((o, &f), (lo, hi)) in out[1..n0]
+                    .iter_mut()
+                    .zip(&fx[1..n0])
+                    .zip(pr[..n0 - 1].iter().zip(&pr[1..n0]))
+                {
+                    update(o, f, (*lo).into(), (*hi).into());
                 }
+                update(&mut out[n0], fx[n0], pr[n0 - 1].into(), edge(n0));
             } else {
                 // Face index `f` along `axis`: between cell rows f−1 and f.
                 let f = if axis == 1 { j } else { kk };
@@ -579,19 +579,15 @@ pub(crate) fn apply_forcing_and_gradient<T: Copy + Into<f64> + Sync>(
                 };
                 match (lo, hi) {
                     (Some(lo), Some(hi)) => {
-                        for i in 0..s[0] {
-                            if fx[i] == 0 {
-                                update(&mut out[i], lo[i].into(), hi[i].into());
-                            }
+                        for ((o, &f), (lo, hi)) in out.iter_mut().zip(fx).zip(lo.iter().zip(hi)) {
+                            update(o, f, (*lo).into(), (*hi).into());
                         }
                     }
                     _ => {
                         for i in 0..s[0] {
-                            if fx[i] == 0 {
-                                let p_lo = lo.map_or(0.0, |r| r[i].into());
-                                let p_hi = hi.map_or(0.0, |r| r[i].into());
-                                update(&mut out[i], p_lo, p_hi);
-                            }
+                            let p_lo = lo.map_or(0.0, |r| r[i].into());
+                            let p_hi = hi.map_or(0.0, |r| r[i].into());
+                            update(&mut out[i], fx[i], p_lo, p_hi);
                         }
                     }
                 }
