@@ -93,8 +93,8 @@ impl Axis {
 struct Coarse {
     level: Level,
     axes: [Axis; 3],
-    /// `x` then `res`, each `cells` long; before the level's own smoothing both are free and
-    /// serve the restriction as one buffer of per-fine-slab planes.
+    /// `x` (the first `cells` values); before the level's own smoothing the whole buffer is free
+    /// and serves the restriction as per-fine-slab planes (up to `2·cells` values).
     xr: Vec<f32>,
     b: Vec<f32>,
     /// One coarse-x row per fine slab: the prolongation's yz-interpolated row.
@@ -135,9 +135,9 @@ impl Hierarchy {
             .sum()
     }
 
-    /// `z = V(r)`: one V-cycle from `z = 0` (`scratch` holds the fine residual).
-    pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32], scratch: &mut [f32]) {
-        vcycle(fine, r, z, scratch, &mut self.levels, self.nu);
+    /// `z = V(r)`: one V-cycle from `z = 0`.
+    pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32]) {
+        vcycle(fine, r, z, &mut self.levels, self.nu);
     }
 }
 
@@ -210,7 +210,7 @@ fn coarsen(parent: &Level) -> Option<Coarse> {
     })
 }
 
-fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [Coarse], nu: usize) {
+fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usize) {
     match rest.split_first_mut() {
         None => {
             // Coarsest level: symmetric Gauss–Seidel, s forward then s backward sweeps from 0.
@@ -230,11 +230,10 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [
             for _ in 1..nu {
                 level.sweep_pair(x, b, true, 1.0);
             }
-            level.residual(x, b, res);
             let cells = next.level.cells();
-            restrict(&next.axes, level, res, &next.level, &mut next.xr, &mut next.b);
-            let (cx, cres) = next.xr.split_at_mut(cells);
-            vcycle(&next.level, &next.b, cx, cres, tail, nu);
+            residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
+            let cx = &mut next.xr[..cells];
+            vcycle(&next.level, &next.b, cx, tail, nu);
             prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
             for _ in 0..nu {
                 level.sweep_pair(x, b, false, 1.0);
@@ -243,37 +242,62 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], res: &mut [f32], rest: &mut [
     }
 }
 
-/// `bc = R res` (`R = Pᵀ`, tensor product of the 1-D tables), separably: first every fine slab is
-/// restricted in x and y into a plane of `planes`, then the planes are combined along z.
-fn restrict(axes: &[Axis; 3], fine: &Level, res: &[f32], coarse: &Level, planes: &mut [f32], bc: &mut [f32]) {
+/// `bc = R (b − A x)` without storing the fine residual: each fine slab's residual is computed
+/// into a slab buffer and restricted at once (see [`restrict`]).
+fn residual_restrict(
+    axes: &[Axis; 3],
+    fine: &Level,
+    x: &[f32],
+    b: &[f32],
+    coarse: &Level,
+    planes: &mut [f32],
+    bc: &mut [f32],
+) {
     let [n0, n1, n2] = fine.n;
     let [c0, c1, _] = coarse.n;
     let plane = c0 * c1;
     let planes = &mut planes[..plane * n2];
     planes
         .par_chunks_mut(plane)
-        .with_min_len(coarse.min_slabs())
+        .with_min_len(fine.min_slabs())
         .enumerate()
-        .for_each(|(k, out)| {
-            let slab = &res[n0 * n1 * k..n0 * n1 * (k + 1)];
-            for (jc, orow) in out.chunks_exact_mut(c0).enumerate() {
-                orow.fill(0.0);
-                for &(fj, wy) in &axes[1].r[jc] {
-                    if wy == 0.0 {
-                        continue;
-                    }
-                    let row = &slab[n0 * fj as usize..n0 * (fj as usize + 1)];
-                    for (o, rx) in orow.iter_mut().zip(&axes[0].r) {
-                        let sx = rx[0].1 * row[rx[0].0 as usize]
-                            + rx[1].1 * row[rx[1].0 as usize]
-                            + rx[2].1 * row[rx[2].0 as usize]
-                            + rx[3].1 * row[rx[3].0 as usize];
-                        *o += wy * sx;
-                    }
+        .for_each_init(
+            || vec![0.0f32; n0 * n1],
+            |slab, (k, out)| {
+                for (j, row) in slab.chunks_exact_mut(n0).enumerate() {
+                    let base = n0 * (j + n1 * k);
+                    fine.row_into(x, j, k, Some(&b[base..base + n0]), row);
                 }
+                restrict_slab(axes, n0, slab, c0, out);
+            },
+        );
+    combine_planes(axes, coarse, planes, bc);
+}
+
+/// Slab `slab` (`n0` wide) restricted in x and y into the coarse plane `out` (`c0` wide).
+#[inline]
+fn restrict_slab(axes: &[Axis; 3], n0: usize, slab: &[f32], c0: usize, out: &mut [f32]) {
+    for (jc, orow) in out.chunks_exact_mut(c0).enumerate() {
+        orow.fill(0.0);
+        for &(fj, wy) in &axes[1].r[jc] {
+            if wy == 0.0 {
+                continue;
             }
-        });
-    let planes = &*planes;
+            let row = &slab[n0 * fj as usize..n0 * (fj as usize + 1)];
+            for (o, rx) in orow.iter_mut().zip(&axes[0].r) {
+                let sx = rx[0].1 * row[rx[0].0 as usize]
+                    + rx[1].1 * row[rx[1].0 as usize]
+                    + rx[2].1 * row[rx[2].0 as usize]
+                    + rx[3].1 * row[rx[3].0 as usize];
+                *o += wy * sx;
+            }
+        }
+    }
+}
+
+/// `bc` from the per-fine-slab planes combined along z, 0 in solid coarse cells.
+fn combine_planes(axes: &[Axis; 3], coarse: &Level, planes: &[f32], bc: &mut [f32]) {
+    let plane = coarse.n[0] * coarse.n[1];
     bc.par_chunks_mut(plane)
         .with_min_len(coarse.min_slabs())
         .enumerate()
@@ -295,6 +319,25 @@ fn restrict(axes: &[Axis; 3], fine: &Level, res: &[f32], coarse: &Level, planes:
                 }
             }
         });
+}
+
+/// `bc = R res` (`R = Pᵀ`, tensor product of the 1-D tables), separably: first every fine slab is
+/// restricted in x and y into a plane of `planes`, then the planes are combined along z.
+#[cfg(test)]
+fn restrict(axes: &[Axis; 3], fine: &Level, res: &[f32], coarse: &Level, planes: &mut [f32], bc: &mut [f32]) {
+    let [n0, n1, n2] = fine.n;
+    let [c0, c1, _] = coarse.n;
+    let plane = c0 * c1;
+    let planes = &mut planes[..plane * n2];
+    planes
+        .par_chunks_mut(plane)
+        .with_min_len(coarse.min_slabs())
+        .enumerate()
+        .for_each(|(k, out)| {
+            let slab = &res[n0 * n1 * k..n0 * n1 * (k + 1)];
+            restrict_slab(axes, n0, slab, c0, out);
+        });
+    combine_planes(axes, coarse, planes, bc);
 }
 
 /// `x += P xc` on fluid cells: per fine row, the coarse rows are first interpolated in y and z
@@ -414,6 +457,6 @@ mod timing {
             })
         );
         let mut z = vec![0.0f32; c];
-        println!("vcycle      {} ms", best(|| h.precondition(&fine, &b, &mut z, &mut r)));
+        println!("vcycle      {} ms", best(|| h.precondition(&fine, &b, &mut z)));
     }
 }

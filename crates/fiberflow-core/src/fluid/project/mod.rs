@@ -335,8 +335,8 @@ pub fn project_with(
             }
             PressureSolver::Mgpcg => {
                 let v = CgVectors { r, d, q, z };
-                pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, s| {
-                    mg.precondition(fine, r, z, s);
+                pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, _| {
+                    mg.precondition(fine, r, z);
                 })
             }
             PressureSolver::Relaxation => relaxation::solve(

@@ -300,7 +300,7 @@ impl Level {
 
     /// Row `(j, k)` of `A x` (`b = None`) or of `b − A x` into `out` (the row's `n0` values).
     #[inline]
-    fn row_into(&self, x: &[f32], j: usize, k: usize, b: Option<&[f32]>, out: &mut [f32]) {
+    pub(crate) fn row_into(&self, x: &[f32], j: usize, k: usize, b: Option<&[f32]>, out: &mut [f32]) {
         let n0 = self.n[0];
         let full = n0 > 2 && self.full_row[j + self.n[1] * k] != 0;
         self.for_row_ax(x, j, k, full, |i, m, ax| {
