@@ -476,13 +476,31 @@ impl Level {
                 i = 2;
             }
             if gs && self.full_row[j + n1 * k] != 0 {
+                // Interior of a row whose faces are all open: the update of every cell of a
+                // contiguous chunk is computed (a vectorizable loop reading only the row as it
+                // was), then stored for this colour's cells only (the others' values are unused:
+                // each colour's update reads only the other colour).
                 let inv = self.inv_diag[FACES as usize];
-                while i + 1 < n0 {
-                    let s = cx * (*xrow.add(i - 1) + *xrow.add(i + 1))
-                        + cy * (*ym.add(i) + *yp.add(i))
-                        + cz * (*zm.add(i) + *zp.add(i));
-                    *xrow.add(i) = (brow[i] + s) * inv;
-                    i += 2;
+                const W: usize = 64; // even: chunks keep the colour's parity
+                let mut tmp = [0.0f32; W];
+                let end = n0 - 1;
+                let mut c0 = i;
+                while c0 < end {
+                    let len = W.min(end - c0);
+                    for (t, o) in tmp[..len].iter_mut().enumerate() {
+                        let ii = c0 + t;
+                        let s = cx * (*xrow.add(ii - 1) + *xrow.add(ii + 1))
+                            + cy * (*ym.add(ii) + *yp.add(ii))
+                            + cz * (*zm.add(ii) + *zp.add(ii));
+                        *o = (brow[ii] + s) * inv;
+                    }
+                    for t in (0..len).step_by(2) {
+                        *xrow.add(c0 + t) = tmp[t];
+                    }
+                    c0 += len;
+                }
+                if i < end {
+                    i += 2 * (end - i).div_ceil(2);
                 }
             } else {
                 while i + 1 < n0 {
