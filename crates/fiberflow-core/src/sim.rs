@@ -253,16 +253,15 @@ impl Simulation {
         });
         diagnostics.coupling.accumulate(&exchanged);
         // Second-order splitting: half of the previous pressure impulse and half of the body
-        // forces before the advection, the other halves after it (see fluid::forces).
+        // forces before the advection, the other halves after it; Chorin splitting: the body
+        // forces after the advection (see fluid::forces).
         let half_pressure = params.fluid.splitting == fluid::Splitting::HalfPressure && fl.pressure_usable(dt);
         let (g, rho) = (params.fluid.body_acceleration, params.fluid.density);
-        timers.time("body_forces", || {
-            if half_pressure {
+        if half_pressure {
+            timers.time("body_forces", || {
                 fluid::forces::half_step_forcing(&mut fl.vel, &mut fl.force, &fl.pressure, geometry, g, rho, dt, false)
-            } else {
-                fluid::forces::apply_body_forces(&mut fl.vel, &mut fl.force, &geometry.masks, g, dt)
-            }
-        });
+            });
+        }
         timers.time("advection", || {
             fluid::advect::advect(
                 &mut fl.vel,
@@ -273,11 +272,15 @@ impl Simulation {
                 &mut workspace.advect,
             )
         })?;
-        if half_pressure {
-            timers.time("body_forces", || {
+        timers.time("body_forces", || {
+            if half_pressure {
                 fluid::forces::half_step_forcing(&mut fl.vel, &mut fl.force, &fl.pressure, geometry, g, rho, dt, true)
-            });
-        }
+            } else {
+                // Chorin splitting: the whole forcing after the advection, so that what is advected
+                // is the projected (divergence-free, wall-respecting) velocity.
+                fluid::forces::apply_body_forces(&mut fl.vel, &mut fl.force, &geometry.masks, g, dt)
+            }
+        });
         diagnostics.viscosity_iterations = timers.time("viscosity", || {
             fluid::viscosity::diffuse(
                 &mut fl.vel,

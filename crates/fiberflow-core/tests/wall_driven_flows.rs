@@ -116,16 +116,22 @@ fn impulsively_started_wall_follows_the_erfc_profile_and_converges_in_dt() {
     );
 }
 
-/// Run a closed box of fluid at rest under gravity for 50 steps of 0.01 s with the pressure
-/// tolerance `tol`; returns (max |u| in m/s after 50 and after 10 steps, worst relative error of the
+/// Run a closed box of fluid at rest under gravity (optionally around a sphere) for 50 steps of
+/// 0.01 s with the pressure tolerance `tol`; returns (max |u| in m/s after 50 and after 10 steps, worst relative error of the
 /// pressure step per cell).
-fn hydrostatic_box(tol: f64) -> (f32, f32, f64) {
+fn hydrostatic_box(tol: f64, with_sphere: bool) -> (f32, f32, f64) {
     let (n, dx, rho, g) = (16usize, 0.05f32, 1000.0f32, 9.81f32);
     let mut p = SimParams::new(GridDims::new(n, n, n, dx));
     p.fluid.density = rho;
     p.fluid.viscosity = 1e-6;
     p.fluid.body_acceleration = [0.0, 0.0, -g];
     p.fluid.pressure.tolerance = tol;
+    if with_sphere {
+        p.obstacles.push(fiberflow_core::grid::Obstacle::Sphere {
+            center: [0.4, 0.4, 0.4],
+            radius: 0.17,
+        });
+    }
     let mut sim = Simulation::new(p).unwrap();
     let speed = |sim: &Simulation| {
         sim.state
@@ -148,10 +154,13 @@ fn hydrostatic_box(tol: f64) -> (f32, f32, f64) {
     let cell = |i: usize, j: usize, k: usize| pr[i + n * (j + n * k)] as f64;
     let step = (rho * g * dx) as f64;
     let mut worst = 0.0f64;
+    let solid = |i: usize, j: usize, k: usize| sim.geometry.flags.is_solid(i, j, k);
     for k in 0..n - 1 {
         for j in 0..n {
             for i in 0..n {
-                worst = worst.max(((cell(i, j, k) - cell(i, j, k + 1)) / step - 1.0).abs());
+                if !solid(i, j, k) && !solid(i, j, k + 1) {
+                    worst = worst.max(((cell(i, j, k) - cell(i, j, k + 1)) / step - 1.0).abs());
+                }
             }
         }
     }
@@ -163,10 +172,12 @@ fn closed_box_under_gravity_stays_at_rest_with_hydrostatic_pressure() {
     // Each step adds g·dt ≈ 0.1 m/s and takes it out again with the pressure gradient. The two
     // start-up steps (plain Chorin splitting, no previous pressure yet) leave ~3e-5·g·dt;
     // after them the balance is exact and nothing grows.
-    for tol in [1e-5, 1e-8] {
-        let (vmax, at_10, worst) = hydrostatic_box(tol);
+    // The same with a sphere in the box (Neumann faces inside the domain).
+    for (tol, sphere) in [(1e-5, false), (1e-8, false), (1e-5, true)] {
+        let (vmax, at_10, worst) = hydrostatic_box(tol, sphere);
         println!(
-            "hydrostatic, tolerance {tol:.0e}: max |u| {vmax:.2e} m/s (after 10 steps {at_10:.2e}), worst Δp/(ρ g dx) − 1 = {worst:.1e}"
+            "hydrostatic{}, tolerance {tol:.0e}: max |u| {vmax:.2e} m/s (after 10 steps {at_10:.2e}), worst Δp/(ρ g dx) − 1 = {worst:.1e}",
+            if sphere { " around a sphere" } else { "" }
         );
         assert!(
             vmax < 1e-4 * 0.0981,

@@ -11,6 +11,8 @@
 //! by `g·dt` at the walls and the pressure there came out ~`g·dt²/dx` wrong (1% in the test
 //! `closed_box_under_gravity_stays_at_rest_with_hydrostatic_pressure`); with an unbalanced `g·dt`
 //! under the viscosity, the no-slip side walls shear it into a current that grows every step.
+//! Chorin splitting (and the first steps, before there is a previous pressure) applies the whole
+//! forcing after the advection, so that the advected field is the projected velocity.
 
 use crate::fluid::FluidGeometry;
 use crate::grid::{FaceMasks, MacVelocity};
