@@ -411,9 +411,26 @@ unsafe fn tri8(
 ) -> std::arch::x86_64::__m256 {
     use std::arch::x86_64::*;
     let p = f.as_ptr();
-    let at = |off: usize| _mm256_i32gather_ps::<4>(p, _mm256_add_epi32(base, _mm256_set1_epi32(off as i32)));
     let lerp = |a: __m256, b: __m256, t: __m256| _mm256_add_ps(a, _mm256_mul_ps(t, _mm256_sub_ps(b, a)));
-    let x_lerp = |off: usize| lerp(at(off), at(off + 1), t[0]);
+    // The two x-neighbours `f[q]`, `f[q + 1]` of each lane in one 8-byte gather element (half the
+    // gathered elements of two 4-byte gathers), then split into the lower and upper values.
+    let pairs = |off: usize| {
+        let idx = _mm256_add_epi32(base, _mm256_set1_epi32(off as i32));
+        let lo = _mm256_i32gather_pd::<4>(p as *const f64, _mm256_castsi256_si128(idx));
+        let hi = _mm256_i32gather_pd::<4>(p as *const f64, _mm256_extracti128_si256::<1>(idx));
+        let (lo, hi) = (_mm256_castpd_ps(lo), _mm256_castpd_ps(hi));
+        // [a0 a1 a4 a5 | a2 a3 a6 a7] and the same for b, then 64-bit blocks back in lane order.
+        let a = _mm256_castps_pd(_mm256_shuffle_ps::<0b10_00_10_00>(lo, hi));
+        let b = _mm256_castps_pd(_mm256_shuffle_ps::<0b11_01_11_01>(lo, hi));
+        (
+            _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(a)),
+            _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(b)),
+        )
+    };
+    let x_lerp = |off: usize| {
+        let (a, b) = pairs(off);
+        lerp(a, b, t[0])
+    };
     let y0 = lerp(x_lerp(0), x_lerp(sx), t[1]);
     let y1 = lerp(x_lerp(sxy), x_lerp(sxy + sx), t[1]);
     lerp(y0, y1, t[2])
