@@ -19,7 +19,7 @@
 //! So the V-cycle is SPD (semi-definite with a null space handled by the caller) and CG may use
 //! it as a preconditioner; the iteration count stays nearly constant as the grid is refined.
 
-use super::poisson::{bit, Level, FLUID};
+use super::poisson::{bit, dot, Level, FLUID};
 use rayon::prelude::*;
 
 /// Gauss–Seidel sweeps before (and after) each coarse correction. Two sweeps cut the iteration
@@ -135,9 +135,9 @@ impl Hierarchy {
             .sum()
     }
 
-    /// `z = V(r)`: one V-cycle from `z = 0`.
-    pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32]) {
-        vcycle(fine, r, z, &mut self.levels, self.nu);
+    /// `z = V(r)`: one V-cycle from `z = 0`; returns `z·r` (taken in the last sweep).
+    pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32]) -> f64 {
+        vcycle(fine, r, z, &mut self.levels, self.nu, true)
     }
 }
 
@@ -210,7 +210,9 @@ fn coarsen(parent: &Level) -> Option<Coarse> {
     })
 }
 
-fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usize) {
+/// One V-cycle from `x = 0` on `level` and the levels below; with `want_dot`, returns `x·b` after
+/// it (NaN otherwise).
+fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usize, want_dot: bool) -> f64 {
     match rest.split_first_mut() {
         None => {
             // Coarsest level: symmetric Gauss–Seidel, s forward then s backward sweeps from 0.
@@ -223,6 +225,11 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usiz
             for _ in 0..s {
                 level.sweep_pair(x, b, false, 1.0);
             }
+            if want_dot {
+                dot(x, b)
+            } else {
+                f64::NAN
+            }
         }
         Some((next, tail)) => {
             level.sweep(x, b, 0, 1.0, true);
@@ -233,10 +240,18 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usiz
             let cells = next.level.cells();
             residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
             let cx = &mut next.xr[..cells];
-            vcycle(&next.level, &next.b, cx, tail, nu);
+            vcycle(&next.level, &next.b, cx, tail, nu, false);
             prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
-            for _ in 0..nu {
+            // Post-smoothing: black then red, ν times; the last red half sweep takes x·b.
+            for _ in 1..nu {
                 level.sweep_pair(x, b, false, 1.0);
+            }
+            level.sweep(x, b, 1, 1.0, false);
+            if want_dot {
+                level.sweep_dot(x, b, 0)
+            } else {
+                level.sweep(x, b, 0, 1.0, false);
+                f64::NAN
             }
         }
     }
@@ -457,6 +472,11 @@ mod timing {
             })
         );
         let mut z = vec![0.0f32; c];
-        println!("vcycle      {} ms", best(|| h.precondition(&fine, &b, &mut z)));
+        println!(
+            "vcycle      {} ms",
+            best(|| {
+                h.precondition(&fine, &b, &mut z);
+            })
+        );
     }
 }

@@ -330,13 +330,13 @@ pub fn project_with(
             PressureSolver::Pcg => {
                 let v = CgVectors { r, d, q, z };
                 pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, _| {
-                    jacobi(fine, r, z);
+                    jacobi(fine, r, z)
                 })
             }
             PressureSolver::Mgpcg => {
                 let v = CgVectors { r, d, q, z };
                 pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, _| {
-                    mg.precondition(fine, r, z);
+                    mg.precondition(fine, r, z)
                 })
             }
             PressureSolver::Relaxation => relaxation::solve(

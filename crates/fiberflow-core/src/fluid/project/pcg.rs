@@ -26,8 +26,9 @@ pub(crate) struct CgVectors<'a> {
 /// Solve `A x = b` from the warm start `x` to `‖b − A x‖ ≤ tol·‖b‖` (`bnorm = ‖b‖ > 0`).
 /// `true_residual(x, r)` writes `r = b − A x` (in f64 from `x`) and returns `‖r‖²`; on entry `r`
 /// already holds the residual of the warm start and `rr0` its squared norm.
-/// `precond(r, z, scratch)` writes `z ≈ A⁻¹ r` (a fixed SPD linear map) and may use `scratch`;
-/// it returns nothing, `z·r` is computed here.
+/// `precond(r, z, scratch)` writes `z ≈ A⁻¹ r` (a fixed SPD linear map), may use `scratch`, and
+/// returns `z·r` (deterministic); on a singular system `z` is projected afterwards and `z·r`
+/// recomputed here.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     level: &Level,
@@ -39,7 +40,7 @@ pub(crate) fn solve(
     bnorm: f64,
     tol: f64,
     max_iterations: usize,
-    mut precond: impl FnMut(&[f32], &mut [f32], &mut [f32]),
+    mut precond: impl FnMut(&[f32], &mut [f32], &mut [f32]) -> f64,
 ) -> SolveStats {
     let CgVectors { r, d, q, z } = v;
     let target = tol * bnorm;
@@ -66,9 +67,11 @@ pub(crate) fn solve(
     let mut failed_restarts = 0usize;
     loop {
         if restart {
-            precond(r, z, q);
-            null.remove_mean(level, z);
-            rz = dot(z, r);
+            rz = precond(r, z, q);
+            if null.is_singular() {
+                null.remove_mean(level, z);
+                rz = dot(z, r);
+            }
             d.copy_from_slice(z);
             restart = false;
             best = rr;
@@ -114,9 +117,11 @@ pub(crate) fn solve(
             restart = true;
             continue;
         }
-        precond(r, z, q);
-        null.remove_mean(level, z);
-        let rz_new = dot(z, r);
+        let mut rz_new = precond(r, z, q);
+        if null.is_singular() {
+            null.remove_mean(level, z);
+            rz_new = dot(z, r);
+        }
         let beta = rz_new / rz;
         rz = rz_new;
         xpby(d, z, beta);

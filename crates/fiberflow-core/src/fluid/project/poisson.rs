@@ -429,6 +429,35 @@ impl Level {
         }
     }
 
+    /// A Gauss–Seidel half sweep of `color` ([`Self::sweep`] with ω = 1) that also returns `x·b`
+    /// after it, from per-slab partial sums added in slab order (deterministic): each slab's dot
+    /// is taken by the task that just swept it, while the slab is in its cache.
+    pub fn sweep_dot(&self, x: &mut [f32], b: &[f32], color: usize) -> f64 {
+        let [n0, n1, n2] = self.n;
+        assert_eq!(x.len(), self.cells());
+        assert_eq!(b.len(), self.cells());
+        if self.periodic[2] && n2 % 2 == 1 && n2 > 1 {
+            self.sweep(x, b, color, 1.0, false);
+            return dot(x, b);
+        }
+        let ptr = SharedMut(x.as_mut_ptr());
+        let slab = n0 * n1;
+        let partial: Vec<f64> = (0..n2)
+            .into_par_iter()
+            .with_min_len(self.min_slabs())
+            .map(|k| {
+                // SAFETY: as in `sweep`; afterwards slab k is read here only, and no task writes it
+                // any more (each task writes only the cells of its own slab).
+                unsafe {
+                    self.sweep_slab(ptr, b, k, color, 1.0);
+                    let xs = std::slice::from_raw_parts(ptr.0.add(slab * k) as *const f32, slab);
+                    dot_lanes(xs, &b[slab * k..slab * (k + 1)])
+                }
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
     /// # Safety
     /// `ptr` points to `self.cells()` floats; no other thread writes the cells read here.
     unsafe fn sweep_slab(&self, ptr: SharedMut, b: &[f32], k: usize, color: usize, omega: f32) {
