@@ -31,7 +31,7 @@ use crate::fluid::boundary::sync_periodic;
 use crate::grid::{CellFlags, DomainBoundaries, FaceMasks, GridDims, MacVelocity};
 use mgpcg::Hierarchy;
 use pcg::CgVectors;
-use poisson::{dot, jacobi, Level, NullSpace, FLUID};
+use poisson::{dot, dot_lanes, jacobi, Level, NullSpace, FLUID};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -414,20 +414,24 @@ fn residual_from_velocity(
                     level.row_ax64(x, j, k, ax);
                     let base = nx * (j + ny * k);
                     let m = &level.mask[base..base + nx];
-                    for i in 0..nx {
-                        let r = if m[i] & FLUID != 0 {
-                            let off = if singular {
-                                null.offset(means, level, base + i)
+                    let orow = &mut o[nx * j..nx * (j + 1)];
+                    if singular {
+                        for i in 0..nx {
+                            orow[i] = if m[i] & FLUID != 0 {
+                                let off = null.offset(means, level, base + i);
+                                (b[i] as f64 - off - ax[i]) as f32
                             } else {
                                 0.0
                             };
-                            (b[i] as f64 - off - ax[i]) as f32
-                        } else {
-                            0.0
-                        };
-                        o[i + nx * j] = r;
-                        s += r as f64 * r as f64;
+                        }
+                    } else {
+                        // Branch-free (vectorizable): solid cells select 0.
+                        for (((o, &m), &b), &ax) in orow.iter_mut().zip(m).zip(b.iter()).zip(ax.iter()) {
+                            let r = (b as f64 - ax) as f32;
+                            *o = if m & FLUID != 0 { r } else { 0.0 };
+                        }
                     }
+                    s += dot_lanes(orow, orow);
                 }
                 s
             },
@@ -613,16 +617,18 @@ pub fn max_divergence(vel: &MacVelocity, flags: &CellFlags) -> f64 {
         .map_init(
             || vec![0.0f32; nx],
             |row, k| {
-                let mut m = 0.0f64;
+                // max |flux| in f32 (a vectorizable select), scaled once: the same value as the
+                // maximum of the f64 divergences (scaling by 1/dx is monotonic).
+                let mut m = 0.0f32;
                 for j in 0..ny {
                     rhs_row(vel, -1.0, j, k, row);
-                    for (i, &div) in row.iter().enumerate() {
-                        if !flags.is_solid(i, j, k) {
-                            m = m.max((div as f64 * inv).abs());
-                        }
+                    let base = nx * (j + ny * k);
+                    for (&div, &solid) in row.iter().zip(&flags.solid[base..base + nx]) {
+                        let a = if solid == 0 { div.abs() } else { 0.0 };
+                        m = if a > m { a } else { m };
                     }
                 }
-                m
+                m as f64 * inv
             },
         )
         .reduce(|| 0.0, f64::max)
