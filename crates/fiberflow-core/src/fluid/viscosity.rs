@@ -19,6 +19,7 @@
 
 use crate::error::{SimError, SimResult};
 use crate::fluid::advect::AdvectWorkspace;
+use crate::fluid::project::dot_lanes;
 use crate::grid::{Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -344,8 +345,8 @@ impl<'a> System<'a> {
 /// with `r = b − A x` (the same iterate as `D⁻¹(b + α Σ_nbrs x)`, but the rounding of the
 /// reciprocal scales only the shrinking correction, so the sweeps add no bias to Σu, the
 /// momentum); returns `(‖r‖², ‖b‖²)`, `r` the residual of the input `x`, `b` over the unknown
-/// faces (deterministic per-row sums).
-fn jacobi_sweep(sys: &System, b: &[f32], x: &[f32], y: &mut [f32]) -> (f64, f64) {
+/// faces (`with_b`; else 0) (deterministic per-row sums).
+fn jacobi_sweep(sys: &System, b: &[f32], x: &[f32], y: &mut [f32], with_b: bool) -> (f64, f64) {
     let System {
         s,
         len,
@@ -398,12 +399,14 @@ fn jacobi_sweep(sys: &System, b: &[f32], x: &[f32], y: &mut [f32]) -> (f64, f64)
                 res_row[i] = res;
                 o[i] = x[f] + res * inv_tab[diag[f] as usize];
             }
-            // `b` is 0 off the unknown faces.
-            let (mut rr, mut bb2) = (0.0f64, 0.0f64);
-            for (r, &bv) in res_row.iter().zip(&b[base..base + n0]) {
-                rr += *r as f64 * *r as f64;
-                bb2 += bv as f64 * bv as f64;
-            }
+            // `b` is 0 off the unknown faces. Four-lane f64 sums (vectorizable, fixed order).
+            let rr = dot_lanes(res_row, res_row);
+            let bb2 = if with_b {
+                let bb = &b[base..base + n0];
+                dot_lanes(bb, bb)
+            } else {
+                0.0
+            };
             (rr, bb2)
         })
         .collect();
@@ -573,9 +576,9 @@ fn jacobi_solve(
     let (mut it, mut in_r, mut prev, mut bnorm) = (0, false, f64::INFINITY, 0.0);
     loop {
         let (rr, bb) = if in_r {
-            jacobi_sweep(sys, b, r, x)
+            jacobi_sweep(sys, b, r, x, it == 0)
         } else {
-            jacobi_sweep(sys, b, x, r)
+            jacobi_sweep(sys, b, x, r, it == 0)
         };
         in_r = !in_r;
         it += 1;

@@ -31,7 +31,8 @@ use crate::fluid::boundary::sync_periodic;
 use crate::grid::{CellFlags, DomainBoundaries, FaceMasks, GridDims, MacVelocity};
 use mgpcg::Hierarchy;
 use pcg::CgVectors;
-use poisson::{dot, dot_lanes, jacobi, Level, NullSpace, FLUID};
+pub(crate) use poisson::dot_lanes;
+use poisson::{dot, jacobi, Level, NullSpace, FLUID};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
