@@ -375,18 +375,30 @@ impl Simulation {
                 .enumerate()
                 .map(|(row, u)| {
                     let (j, k) = (row % s[1], row / s[1]);
+                    // Four-lane sums (vectorizable, fixed order), then the layer weights: along x
+                    // only the row's two end faces have their own weight.
+                    let (mut e4, mut m4) = ([0.0f64; 4], [0.0f64; 4]);
+                    let chunks = u.chunks_exact(4);
                     let (mut e, mut m) = (0.0f64, 0.0f64);
+                    for &x in chunks.remainder() {
+                        e += (x as f64) * (x as f64);
+                        m += x as f64;
+                    }
+                    for c in chunks {
+                        for l in 0..4 {
+                            e4[l] += (c[l] as f64) * (c[l] as f64);
+                            m4[l] += c[l] as f64;
+                        }
+                    }
+                    e += (e4[0] + e4[1]) + (e4[2] + e4[3]);
+                    m += (m4[0] + m4[1]) + (m4[2] + m4[3]);
                     if a == 0 {
-                        for (i, &u) in u.iter().enumerate() {
-                            let w = layer_weight(i);
-                            e += w * (u as f64) * (u as f64);
-                            m += w * u as f64;
+                        for i in [0, u.len() - 1] {
+                            let (x, w) = (u[i] as f64, layer_weight(i));
+                            e -= (1.0 - w) * x * x;
+                            m -= (1.0 - w) * x;
                         }
                     } else {
-                        for &u in u {
-                            e += (u as f64) * (u as f64);
-                            m += u as f64;
-                        }
                         let w = layer_weight(if a == 1 { j } else { k });
                         e *= w;
                         m *= w;
