@@ -4,7 +4,8 @@ bare, against the same scene running in the viewer with a headless browser attac
     python python/benchmarks/viewer_bench.py [--scene hair-in-current] [--seconds 15] [--rounds 2]
 
 Bare and viewer chunks of `--seconds` alternate (`--rounds` pairs) so that a change in the machine's
-load hits both; the figures are the medians. Prints figures, passes or fails nothing. Needs Debian's chromium
+load hits both; the figures are the medians. Each round also prints the frames per second the tab
+drew and the CPU cores chromium's processes used meanwhile (by process type). Prints figures, passes or fails nothing. Needs Debian's chromium
 (python/fiberflow/viewer/setup_browser.sh) for the browser; `--no-browser` measures the viewer alone.
 """
 
@@ -26,8 +27,9 @@ from fiberflow.viewer.browser import CHROMIUM_ARGS, chromium_path
 
 def measure(
     scene: str, seconds: float, rounds: int, render_hz: float, browser: Any
-) -> list[tuple[float, float, float]]:
-    """`rounds` pairs of (bare steps/s, viewer steps/s, browser frames/s), alternating chunks of `seconds`.
+) -> list[tuple[float, float, float, float]]:
+    """`rounds` pairs of (bare steps/s, viewer steps/s, browser frames/s, chromium CPU cores),
+    alternating chunks of `seconds`.
 
     Bare: a simulation stepped one step at a time in this thread, the viewer paused and the browser
     tab on about:blank. Viewer: the viewer's own simulation playing, the tab showing it. Both
@@ -45,7 +47,7 @@ def measure(
     page = browser.new_page(viewport={"width": 1280, "height": 800}) if browser is not None else None
     if page is not None:
         page.set_default_timeout(300_000)
-    out: list[tuple[float, float, float]] = []
+    out: list[tuple[float, float, float, float]] = []
     try:
         for _ in range(rounds):
             if page is not None:
@@ -63,23 +65,52 @@ def measure(
             time.sleep(1.0)  # let the first frames reach the tab
             n0 = viewer.worker.call(lambda sim: sim.step_count).result(300)
             started = _count_frames_start(page)
+            cpu0 = _chromium_cpu() if page is not None else {}
             t0 = time.perf_counter()
             time.sleep(seconds)
             n1 = viewer.worker.call(lambda sim: sim.step_count).result(300)
             elapsed = time.perf_counter() - t0
+            cpu1 = _chromium_cpu() if page is not None else {}
             frames = _count_frames_stop(page, started)
+            browser_cores = {kind: (cpu1.get(kind, 0.0) - cpu0.get(kind, 0.0)) / elapsed for kind in cpu1}
             viewer.worker.pause()
             viewer.worker.call(lambda sim: None).result(300)
-            out.append((bare, (n1 - n0) / elapsed, frames))
+            out.append((bare, (n1 - n0) / elapsed, frames, sum(browser_cores.values())))
+            busy = ", ".join(f"{kind} {c:.2f}" for kind, c in sorted(browser_cores.items()) if c >= 0.01)
             print(
                 f"round {len(out)}: bare {bare:.2f} steps/s, viewer {out[-1][1]:.2f} steps/s"
-                + (f" (tab drawing {frames:.1f} frames/s)" if page is not None else ""),
+                + (f" (tab drawing {frames:.1f} frames/s; chromium cores: {busy})" if page is not None else ""),
                 flush=True,
             )
     finally:
         if page is not None:
             page.close()
         viewer.stop()
+    return out
+
+
+def _chromium_cpu() -> dict[str, float]:
+    """CPU seconds used so far by chromium's processes, by process type (`gpu-process` is where
+    software WebGL draws, `renderer` runs the page's JavaScript). Linux /proc; empty elsewhere."""
+    out: dict[str, float] = {}
+    tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    try:
+        pids = [p for p in os.listdir("/proc") if p.isdigit()]
+    except OSError:
+        return out
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                # chromium rewrites its children's titles: arguments may be space-separated
+                cmd = f.read().replace(b"\0", b" ").split()
+            if not cmd or b"chrom" not in os.path.basename(cmd[0]):
+                continue
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        kind = next((a[7:].decode() for a in cmd if a.startswith(b"--type=")), "browser")
+        out[kind] = out.get(kind, 0.0) + (int(fields[11]) + int(fields[12])) / tick
     return out
 
 
@@ -135,9 +166,15 @@ def main() -> int:
     viewed = [r[1] for r in results]
     b, v = statistics.median(bare), statistics.median(viewed)
     where = "with a headless chromium tab attached (software WebGL)" if use_browser else "with no tab attached"
+    tab = ""
+    if use_browser:
+        tab = (
+            f"; the tab drew {statistics.median(r[2] for r in results):.1f} frames/s with chromium on "
+            f"{statistics.median(r[3] for r in results):.2f} cores"
+        )
     print(
         f"{args.scene}: bare {b:.2f} steps/s; viewer {where} {v:.2f} steps/s; "
-        f"viewer cost {100.0 * (1.0 - v / b):.1f}% (render {args.render_hz:g} Hz, {os.cpu_count()} CPUs)"
+        f"viewer cost {100.0 * (1.0 - v / b):.1f}% (render {args.render_hz:g} Hz, {os.cpu_count()} CPUs){tab}"
     )
     return 0
 
