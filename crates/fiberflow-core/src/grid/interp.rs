@@ -224,7 +224,8 @@ impl<'a> VelocitySampler<'a> {
         x.map(|p| self.component(axis, p))
     }
 
-    /// Face and cell-centre `(index, fraction)` vectors of the eight points along every axis.
+    /// Face and cell-centre `(index, fraction)` vectors of eight points (`x[b]`: their
+    /// b-coordinates in lanes) along every axis.
     ///
     /// # Safety
     /// The CPU must support AVX2.
@@ -233,7 +234,7 @@ impl<'a> VelocitySampler<'a> {
     #[allow(clippy::type_complexity)]
     unsafe fn coords8(
         &self,
-        x: &[[f32; 3]; 8],
+        x: [std::arch::x86_64::__m256; 3],
     ) -> (
         [std::arch::x86_64::__m256i; 3],
         [std::arch::x86_64::__m256; 3],
@@ -241,7 +242,7 @@ impl<'a> VelocitySampler<'a> {
         [std::arch::x86_64::__m256; 3],
     ) {
         use std::arch::x86_64::*;
-        let lane = |b: usize| _mm256_setr_ps(x[0][b], x[1][b], x[2][b], x[3][b], x[4][b], x[5][b], x[6][b], x[7][b]);
+        let lane = |b: usize| x[b];
         let zero = _mm256_setzero_ps();
         // maxps(a, b) = a > b ? a : b and minps(a, b) = a < b ? a : b, as the scalar selects
         // (NaN goes to 0).
@@ -269,6 +270,21 @@ impl<'a> VelocitySampler<'a> {
     #[target_feature(enable = "avx2")]
     unsafe fn component8_avx2(&self, axis: usize, x: &[[f32; 3]; 8]) -> [f32; 8] {
         use std::arch::x86_64::*;
+        let lane = |b: usize| _mm256_setr_ps(x[0][b], x[1][b], x[2][b], x[3][b], x[4][b], x[5][b], x[6][b], x[7][b]);
+        let r = self.component8_soa(axis, [lane(0), lane(1), lane(2)]);
+        let mut out = [0.0f32; 8];
+        _mm256_storeu_ps(out.as_mut_ptr(), r);
+        out
+    }
+
+    /// [`Self::component8`] with the points and the result in lanes.
+    ///
+    /// # Safety
+    /// As [`Self::sample8_avx2`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn component8_soa(&self, axis: usize, x: [std::arch::x86_64::__m256; 3]) -> std::arch::x86_64::__m256 {
+        use std::arch::x86_64::*;
         let [n0, n1, _] = self.n;
         let (fi, ft, ci, ct) = self.coords8(x);
         let pick = |b: usize| if b == axis { (fi[b], ft[b]) } else { (ci[b], ct[b]) };
@@ -282,10 +298,7 @@ impl<'a> VelocitySampler<'a> {
                 _mm256_mullo_epi32(i2, _mm256_set1_epi32(sxy as i32)),
             ),
         );
-        let r = tri8(&self.vel.c[axis], base, sx, sxy, [t0, t1, t2]);
-        let mut out = [0.0f32; 8];
-        _mm256_storeu_ps(out.as_mut_ptr(), r);
-        out
+        tri8(&self.vel.c[axis], base, sx, sxy, [t0, t1, t2])
     }
 
     /// # Safety
@@ -295,6 +308,23 @@ impl<'a> VelocitySampler<'a> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn sample8_avx2(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
+        use std::arch::x86_64::*;
+        let lane = |b: usize| _mm256_setr_ps(x[0][b], x[1][b], x[2][b], x[3][b], x[4][b], x[5][b], x[6][b], x[7][b]);
+        let [u, v, w] = self.sample8_soa([lane(0), lane(1), lane(2)]);
+        let mut out = [[0.0f32; 8]; 3];
+        _mm256_storeu_ps(out[0].as_mut_ptr(), u);
+        _mm256_storeu_ps(out[1].as_mut_ptr(), v);
+        _mm256_storeu_ps(out[2].as_mut_ptr(), w);
+        std::array::from_fn(|k| [out[0][k], out[1][k], out[2][k]])
+    }
+
+    /// [`Self::sample8`] with the points and the velocity components in lanes.
+    ///
+    /// # Safety
+    /// As [`Self::sample8_avx2`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn sample8_soa(&self, x: [std::arch::x86_64::__m256; 3]) -> [std::arch::x86_64::__m256; 3] {
         use std::arch::x86_64::*;
         let [n0, n1, _] = self.n;
         let (fi, ft, ci, ct) = self.coords8(x);
@@ -324,11 +354,20 @@ impl<'a> VelocitySampler<'a> {
             n0 * n1,
             [ct[0], ct[1], ft[2]],
         );
-        let mut out = [[0.0f32; 8]; 3];
-        _mm256_storeu_ps(out[0].as_mut_ptr(), u);
-        _mm256_storeu_ps(out[1].as_mut_ptr(), v);
-        _mm256_storeu_ps(out[2].as_mut_ptr(), w);
-        std::array::from_fn(|k| [out[0][k], out[1][k], out[2][k]])
+        [u, v, w]
+    }
+
+    /// Cell size (m).
+    #[inline]
+    pub fn dx(&self) -> f32 {
+        self.vel.dims.dx
+    }
+
+    /// Whether [`Self::sample8_soa`] and [`Self::component8_soa`] may be called (AVX2 detected,
+    /// lean layout).
+    #[inline]
+    pub fn simd8(&self) -> bool {
+        cfg!(target_arch = "x86_64") && self.fast && self.avx2
     }
 
     /// The velocity (m/s) at `x` (m).
