@@ -152,10 +152,7 @@ impl MacVelocity {
         for a in &self.c {
             let (m, bad) = a
                 .par_chunks(4096)
-                .map(|c| {
-                    let m = c.iter().fold(0.0f32, |m, &x| m.max(x.abs()));
-                    (m, c.iter().any(|x| !x.is_finite()))
-                })
+                .map(max_abs_finite)
                 .reduce(|| (0.0, false), |p, q| (p.0.max(q.0), p.1 || q.1));
             if bad {
                 return None;
@@ -165,17 +162,50 @@ impl MacVelocity {
         Some(out)
     }
 
+    /// Largest |u| over all faces (m/s); +∞ if any value is NaN or infinite.
     pub fn max_abs(&self) -> f32 {
         use rayon::prelude::*;
         self.c
             .iter()
             .map(|a| {
-                a.par_iter()
-                    .fold(|| 0.0f32, |m, &x| m.max(x.abs()))
+                a.par_chunks(4096)
+                    .map(|c| match max_abs_finite(c) {
+                        (_, true) => f32::INFINITY, // NaN or ±∞ somewhere
+                        (m, false) => m,
+                    })
                     .reduce(|| 0.0, f32::max)
             })
             .fold(0.0, f32::max)
     }
+}
+
+/// `(max |v| over the finite entries, whether any entry is NaN or ±∞)`, in eight lanes
+/// (vectorizable).
+#[inline]
+pub(crate) fn max_abs_finite(v: &[f32]) -> (f32, bool) {
+    let mut acc = [0.0f32; 8];
+    let mut bad = [false; 8];
+    let chunks = v.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for l in 0..8 {
+            let a = c[l].abs();
+            let finite = a <= f32::MAX; // false for NaN and ±∞
+            bad[l] |= !finite;
+            acc[l] = if finite && a > acc[l] { a } else { acc[l] };
+        }
+    }
+    let mut m = acc.iter().fold(0.0f32, |m, &a| m.max(a));
+    let mut any_bad = bad.iter().any(|&b| b);
+    for &x in tail {
+        let a = x.abs();
+        if a <= f32::MAX {
+            m = m.max(a);
+        } else {
+            any_bad = true;
+        }
+    }
+    (m, any_bad)
 }
 
 /// Deterministic parallel sum: fixed-size chunks summed in parallel, partial sums added in order,

@@ -469,29 +469,13 @@ fn divergence_rhs(vel: &MacVelocity, level: &Level, scale: f32, b: &mut [f32]) -
                     &vel.c[2][w0 + nx * ny..w0 + nx * ny + nx],
                 ];
                 for r in rows {
-                    max = max.max(max_abs(r));
+                    max = max.max(crate::grid::mac::max_abs_finite(r).0);
                 }
             }
             (sq, max)
         })
         .collect();
     partial.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1.max(p.1)))
-}
-
-/// `max |v|` over `v` (NaN entries ignored, as `f32::max` does), in eight lanes (vectorizable).
-#[inline]
-fn max_abs(v: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 8];
-    let chunks = v.chunks_exact(8);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for l in 0..8 {
-            let a = c[l].abs();
-            acc[l] = if a > acc[l] { a } else { acc[l] };
-        }
-    }
-    let m = tail.iter().fold(0.0f32, |m, &x| m.max(x.abs()));
-    acc.iter().fold(m, |m, &a| m.max(a))
 }
 
 /// `u −= k·(p_hi − p_lo)` on every non-fixed face (`k = dt/(ρ·dx)` for a pressure in Pa); outside an
