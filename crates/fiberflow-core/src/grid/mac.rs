@@ -144,7 +144,6 @@ impl MacVelocity {
             });
         }
     }
-    /// Largest |component| over all faces (m/s).
     /// Largest |u| over all faces, or `None` if any value is NaN or infinite (one pass).
     pub fn max_abs_checked(&self) -> Option<f32> {
         use rayon::prelude::*;
