@@ -258,7 +258,8 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usiz
 }
 
 /// `bc = R (b − A x)` without storing the fine residual: each fine slab's residual is computed
-/// into a slab buffer and restricted at once (see [`restrict`]).
+/// into a slab buffer and restricted at once: `R = Pᵀ` (tensor product of the 1-D tables),
+/// separably, each slab in x and y into a plane of `planes`, then the planes along z.
 fn residual_restrict(
     axes: &[Axis; 3],
     fine: &Level,
@@ -334,25 +335,6 @@ fn combine_planes(axes: &[Axis; 3], coarse: &Level, planes: &[f32], bc: &mut [f3
                 }
             }
         });
-}
-
-/// `bc = R res` (`R = Pᵀ`, tensor product of the 1-D tables), separably: first every fine slab is
-/// restricted in x and y into a plane of `planes`, then the planes are combined along z.
-#[cfg(test)]
-fn restrict(axes: &[Axis; 3], fine: &Level, res: &[f32], coarse: &Level, planes: &mut [f32], bc: &mut [f32]) {
-    let [n0, n1, n2] = fine.n;
-    let [c0, c1, _] = coarse.n;
-    let plane = c0 * c1;
-    let planes = &mut planes[..plane * n2];
-    planes
-        .par_chunks_mut(plane)
-        .with_min_len(coarse.min_slabs())
-        .enumerate()
-        .for_each(|(k, out)| {
-            let slab = &res[n0 * n1 * k..n0 * n1 * (k + 1)];
-            restrict_slab(axes, n0, slab, c0, out);
-        });
-    combine_planes(axes, coarse, planes, bc);
 }
 
 /// `x += P xc` on fluid cells: per fine row, the coarse rows are first interpolated in y and z
@@ -458,8 +440,8 @@ mod timing {
         let next = &mut h.levels[0];
         let cells = next.level.cells();
         println!(
-            "restrict    {} ms",
-            best(|| restrict(&next.axes, &fine, &r, &next.level, &mut next.xr, &mut next.b))
+            "resid+restr {} ms",
+            best(|| residual_restrict(&next.axes, &fine, &x, &b, &next.level, &mut next.xr, &mut next.b))
         );
         println!(
             "prolong     {} ms",
