@@ -85,6 +85,7 @@ fn hanging_spring_chain_rests_at_the_tabulated_tensions_and_lengths() {
             "spring {i}: tension {t} N vs {tension} N"
         );
     }
+    eprintln!("hanging chain: worst relative error of a length or depth {worst:.2e}");
     assert!(worst <= 1e-4, "worst relative error of a length or depth {worst:.2e}");
 }
 
