@@ -9,7 +9,7 @@
 //! been projected onto the range of `A`; the preconditioned residual is projected too, so the
 //! iterates never accumulate a null-space component.
 
-use super::poisson::{cg_update, dot, xpby, Level, NullSpace};
+use super::poisson::{dot, r_update, x_update, x_update_xpby, Level, NullSpace};
 use super::SolveStats;
 
 /// Iterations without a new smallest recursive residual after which CG is considered stagnant.
@@ -65,6 +65,9 @@ pub(crate) fn solve(
     let mut stall = 0usize;
     let mut last_true = rr;
     let mut failed_restarts = 0usize;
+    // The step length of an `x += α d` not applied yet (it rides along with the next pass that
+    // reads `d`).
+    let mut pending = 0.0f64;
     loop {
         if restart {
             rz = precond(r, z, q);
@@ -84,7 +87,8 @@ pub(crate) fn solve(
         let breakdown = dq.is_nan() || dq <= 0.0 || !rz.is_finite() || rz <= 0.0;
         if !breakdown {
             let alpha = rz / dq;
-            rr = cg_update(x, r, d, q, alpha);
+            rr = r_update(r, q, alpha);
+            pending = alpha;
             rr_is_true = false;
             iterations += 1;
             if rr < best {
@@ -99,6 +103,10 @@ pub(crate) fn solve(
         let near_floor = best.sqrt() < 1e-4 * bnorm;
         let stagnated = breakdown || (near_floor && stall >= STALL_ITERATIONS) || !(rr <= 1e4 * best);
         if rr.sqrt() <= target || stagnated {
+            if pending != 0.0 {
+                x_update(x, d, pending);
+                pending = 0.0;
+            }
             rr = true_residual(x, r);
             rr_is_true = true;
             if rr.sqrt() <= target || iterations >= max_iterations || !rr.is_finite() {
@@ -124,7 +132,11 @@ pub(crate) fn solve(
         }
         let beta = rz_new / rz;
         rz = rz_new;
-        xpby(d, z, beta);
+        x_update_xpby(x, d, z, pending, beta);
+        pending = 0.0;
+    }
+    if pending != 0.0 {
+        x_update(x, d, pending);
     }
     if !rr_is_true {
         rr = true_residual(x, r);

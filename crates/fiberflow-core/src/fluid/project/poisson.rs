@@ -653,17 +653,14 @@ pub(crate) fn dot(a: &[f32], b: &[f32]) -> f64 {
     partial.iter().sum()
 }
 
-/// `x += α d`, `r −= α q`; returns `‖r‖²` (deterministic).
-pub(crate) fn cg_update(x: &mut [f64], r: &mut [f32], d: &[f32], q: &[f32], alpha: f64) -> f64 {
+/// `r −= α q`; returns `‖r‖²` (deterministic). The matching `x += α d` is left to
+/// [`x_update_xpby`] (or [`x_update`]), which reads `d` anyway.
+pub(crate) fn r_update(r: &mut [f32], q: &[f32], alpha: f64) -> f64 {
     let a = alpha as f32;
-    let partial: Vec<f64> = x
+    let partial: Vec<f64> = r
         .par_chunks_mut(CHUNK)
-        .zip(r.par_chunks_mut(CHUNK))
-        .zip(d.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)))
-        .map(|((x, r), (d, q))| {
-            for (x, &d) in x.iter_mut().zip(d) {
-                *x += alpha * d as f64;
-            }
+        .zip(q.par_chunks(CHUNK))
+        .map(|(r, q)| {
             for (r, &q) in r.iter_mut().zip(q) {
                 *r -= a * q;
             }
@@ -673,14 +670,26 @@ pub(crate) fn cg_update(x: &mut [f64], r: &mut [f32], d: &[f32], q: &[f32], alph
     partial.iter().sum()
 }
 
-/// `d = z + β d`.
-pub(crate) fn xpby(d: &mut [f32], z: &[f32], beta: f64) {
-    let b = beta as f32;
-    d.par_chunks_mut(CHUNK).zip(z.par_chunks(CHUNK)).for_each(|(d, z)| {
-        for (d, &z) in d.iter_mut().zip(z) {
-            *d = z + b * *d;
+/// `x += α d`.
+pub(crate) fn x_update(x: &mut [f64], d: &[f32], alpha: f64) {
+    x.par_chunks_mut(CHUNK).zip(d.par_chunks(CHUNK)).for_each(|(x, d)| {
+        for (x, &d) in x.iter_mut().zip(d) {
+            *x += alpha * d as f64;
         }
     });
+}
+
+/// `x += α d`, then `d = z + β d`, in one pass.
+pub(crate) fn x_update_xpby(x: &mut [f64], d: &mut [f32], z: &[f32], alpha: f64, beta: f64) {
+    let b = beta as f32;
+    x.par_chunks_mut(CHUNK)
+        .zip(d.par_chunks_mut(CHUNK).zip(z.par_chunks(CHUNK)))
+        .for_each(|(x, (d, z))| {
+            for ((x, d), &z) in x.iter_mut().zip(d.iter_mut()).zip(z) {
+                *x += alpha * *d as f64;
+                *d = z + b * *d;
+            }
+        });
 }
 
 /// `z = r / diag` (Jacobi); returns `z·r` (deterministic).
