@@ -70,7 +70,7 @@ fn couette_profile_is_linear() {
         .map(|(j, &u)| (u - u_wall * (j as f32 + 0.5) * dx / h).abs() / u_wall)
         .fold(0.0f32, f32::max);
     println!("Couette 32 cells: worst error {worst:.2e} of U");
-    assert!(worst < 1e-3, "worst error {worst} of the wall speed");
+    assert!(worst < 1e-4, "worst error {worst} of the wall speed");
 }
 
 /// Largest `|u − U erfc(y/2√(νt))| / U` over the column at t = 1 s, for time step `dt`.

@@ -27,7 +27,9 @@ use serde::{Deserialize, Serialize};
 /// Parameters of the implicit viscosity solve.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ViscosityParams {
-    /// Relative residual tolerance of the Jacobi-preconditioned CG. Default 1e-6.
+    /// Relative residual tolerance of the Jacobi-preconditioned CG (and of the Jacobi sweeps).
+    /// At least one iteration is always taken, so a flow near a steady state keeps approaching
+    /// it. Default 1e-6.
     pub tolerance: f64,
     /// Iteration cap per component. Default 200.
     pub max_iterations: usize,
@@ -651,7 +653,10 @@ fn cg_solve(
     let mut it = 0;
     loop {
         let rnorm = rr.sqrt();
-        if rnorm <= params.tolerance * bnorm {
+        // At least one iteration (as the Jacobi path always sweeps once): a warm start whose
+        // residual is already under the tolerance would otherwise skip the diffusion step
+        // altogether, and a slow approach to a steady state would freeze there.
+        if rnorm <= params.tolerance * bnorm && (it > 0 || rr == 0.0) {
             break;
         }
         if it >= params.max_iterations {
