@@ -8,7 +8,6 @@
 //! free-slip) act through ghost values in the viscosity stencil ([`super::viscosity`]).
 
 use crate::grid::{Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
-use rayon::prelude::*;
 
 /// Enforce the boundary conditions on `vel` in place.
 pub fn enforce(vel: &mut MacVelocity, masks: &FaceMasks, bc: &DomainBoundaries) {
@@ -19,29 +18,20 @@ pub fn enforce(vel: &mut MacVelocity, masks: &FaceMasks, bc: &DomainBoundaries) 
         let field = &mut vel.c[axis];
         let fixed = &masks.fixed[axis];
         // Interior and boundary fixed faces (only those: a few percent of the faces).
-        let list = &masks.fixed_list[axis];
-        let values: Vec<(u32, f32)> = list
-            .par_iter()
-            .with_min_len(4096)
-            .map(|&idx| {
-                let q = idx as usize;
-                let (i, j, k) = (q % s[0], (q / s[0]) % s[1], q / (s[0] * s[1]));
-                let f = [i, j, k][axis];
-                let v = if f == 0 || f == dims.n[axis] {
-                    let face = Face::ALL[2 * axis + usize::from(f == dims.n[axis])];
-                    if bc.get(face).fixes_normal() {
-                        bc.wall_velocity(face, axis, dims.face_pos(axis, i, j, k), extent)
-                    } else {
-                        0.0
-                    }
+        for &idx in &masks.fixed_list[axis] {
+            let q = idx as usize;
+            let (i, j, k) = (q % s[0], (q / s[0]) % s[1], q / (s[0] * s[1]));
+            let f = [i, j, k][axis];
+            field[q] = if f == 0 || f == dims.n[axis] {
+                let face = Face::ALL[2 * axis + usize::from(f == dims.n[axis])];
+                if bc.get(face).fixes_normal() {
+                    bc.wall_velocity(face, axis, dims.face_pos(axis, i, j, k), extent)
                 } else {
                     0.0
-                };
-                (idx, v)
-            })
-            .collect();
-        for (idx, v) in values {
-            field[idx as usize] = v;
+                }
+            } else {
+                0.0
+            };
         }
         // Outflow faces: zero normal gradient. Periodic: copy face 0 onto face n.
         for side in 0..2 {

@@ -3,7 +3,7 @@
 //! coupling and users write into. Explicit Euler: `u += dt·(g_axis + f)` on every face that is not
 //! fixed. The accumulator is cleared after the last part of a step's forcing.
 //!
-//! With the second-order splitting ([`pressure_predictor`]) the step applies the body forces in
+//! With the second-order splitting ([`half_step_forcing`]) the step applies the body forces in
 //! two halves, each with half of the last pressure impulse: `dt/2` before the advection and `dt/2`
 //! after it (before the viscosity), so that the forces act at the midpoint of the trajectories as
 //! the pressure does. A fluid at rest in hydrostatic balance then advects and diffuses exactly
@@ -43,23 +43,15 @@ pub fn apply_body_forces(
 
 /// Second-order pressure splitting (an incremental pressure-correction step, cf. van Kan 1986,
 /// adapted to semi-Lagrangian advection): the last step's pressure impulse `(dt/ρ)∇pⁿ⁻¹` is
-/// applied in two halves, this function applying one half `u −= (dt/2ρ)∇pⁿ⁻¹`: one before the
-/// advection (so that the pressure acts at the midpoint of each trajectory instead of only at its
-/// end, which removes the O(dt) energy error of plain Chorin splitting in vortical flow) and one
-/// after it, before the viscosity. The projection then solves for the increment `pⁿ − pⁿ⁻¹`
+/// applied in two halves `u −= (dt/2ρ)∇pⁿ⁻¹`, each in one pass with half of the body forces
+/// (`u += (dt/2)(g + f)`, [`apply_body_forces`]; `clear` zeroes the accumulator after the
+/// second half): one before the advection (so that the pressure acts at the midpoint of each
+/// trajectory instead of only at its end, which removes the O(dt) energy error of plain Chorin
+/// splitting in vortical flow) and one after it, before the viscosity. The projection then solves for the increment `pⁿ − pⁿ⁻¹`
 /// ([`crate::fluid::project::PressureUnknown::Increment`]). With the body forces split the same
 /// way, a fluid in hydrostatic balance sees `g − ∇p/ρ = 0` before both the advection and the
 /// viscosity and stays exactly at rest. (Solving for a half pressure and doubling it instead lets
 /// a pressure error flip sign every step and never decay, `pⁿ − p = −(pⁿ⁻¹ − p)` at rest.)
-pub fn pressure_predictor(vel: &mut MacVelocity, pressure: &[f32], geom: &FluidGeometry, density: f32, dt: f32) {
-    let k = 0.5 * dt as f64 / (density as f64 * vel.dims.dx as f64);
-    crate::fluid::project::apply_gradient(vel, pressure, &geom.masks, &geom.bc, k);
-    crate::fluid::boundary::sync_periodic(vel, &geom.bc);
-}
-
-/// One half of a step's forcing under the second-order splitting, in one pass over the faces:
-/// the body forces for `dt/2` ([`apply_body_forces`]; `clear` zeroes the accumulator afterwards)
-/// and half of the last pressure impulse ([`pressure_predictor`]).
 #[allow(clippy::too_many_arguments)]
 pub fn half_step_forcing(
     vel: &mut MacVelocity,

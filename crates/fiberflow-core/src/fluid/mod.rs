@@ -44,7 +44,7 @@ pub enum Splitting {
     /// Chorin's projection: advect, then project (first order in time; the original system's).
     Chorin,
     /// Advect the velocity corrected by half of the previous pressure impulse, then project
-    /// (second order in time; see [`forces::pressure_predictor`]).
+    /// (second order in time; see [`forces::half_step_forcing`]).
     #[default]
     HalfPressure,
 }

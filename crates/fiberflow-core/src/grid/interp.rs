@@ -270,8 +270,7 @@ impl<'a> VelocitySampler<'a> {
     #[target_feature(enable = "avx2")]
     unsafe fn component8_avx2(&self, axis: usize, x: &[[f32; 3]; 8]) -> [f32; 8] {
         use std::arch::x86_64::*;
-        let lane = |b: usize| _mm256_setr_ps(x[0][b], x[1][b], x[2][b], x[3][b], x[4][b], x[5][b], x[6][b], x[7][b]);
-        let r = self.component8_soa(axis, [lane(0), lane(1), lane(2)]);
+        let r = self.component8_soa(axis, lanes8(x));
         let mut out = [0.0f32; 8];
         _mm256_storeu_ps(out.as_mut_ptr(), r);
         out
@@ -309,8 +308,7 @@ impl<'a> VelocitySampler<'a> {
     #[target_feature(enable = "avx2")]
     unsafe fn sample8_avx2(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
         use std::arch::x86_64::*;
-        let lane = |b: usize| _mm256_setr_ps(x[0][b], x[1][b], x[2][b], x[3][b], x[4][b], x[5][b], x[6][b], x[7][b]);
-        let [u, v, w] = self.sample8_soa([lane(0), lane(1), lane(2)]);
+        let [u, v, w] = self.sample8_soa(lanes8(x));
         let mut out = [[0.0f32; 8]; 3];
         _mm256_storeu_ps(out[0].as_mut_ptr(), u);
         _mm256_storeu_ps(out[1].as_mut_ptr(), v);
@@ -433,6 +431,18 @@ impl<'a> VelocitySampler<'a> {
         let sxy = sx * (n1 + usize::from(axis == 1));
         tri(&self.vel.c[axis], i[0] + sx * i[1] + sxy * i[2], sx, sxy, t)
     }
+}
+
+/// The x, y and z coordinates of the first eight points of `p`, each in the lanes of one vector.
+///
+/// # Safety
+/// The CPU must support AVX2; `p` must hold at least eight points.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn lanes8(p: &[[f32; 3]]) -> [std::arch::x86_64::__m256; 3] {
+    use std::arch::x86_64::_mm256_setr_ps;
+    let p = &p[..8];
+    std::array::from_fn(|b| _mm256_setr_ps(p[0][b], p[1][b], p[2][b], p[3][b], p[4][b], p[5][b], p[6][b], p[7][b]))
 }
 
 /// [`tri`] for eight lanes: gathers of `f` at `base` + the corner strides, lerps in lane order.

@@ -153,10 +153,9 @@ unsafe fn row8_avx2(
             xs = _mm256_sub_ps(xs, splat(0.5 * dx));
         }
         let x = [xs, y, z];
-        let u = &u1[i0..i0 + 8];
-        let c = |b: usize| _mm256_setr_ps(u[0][b], u[1][b], u[2][b], u[3][b], u[4][b], u[5][b], u[6][b], u[7][b]);
+        let u = crate::grid::interp::lanes8(&u1[i0..i0 + 8]);
         // midpoint: x − (½dt)·u1; departure point: x − dt·u2.
-        let xm: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(half_dt, c(b))));
+        let xm: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(half_dt, u[b])));
         let u2 = vel.sample8_soa(xm);
         let xb: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(dtv, u2[b])));
         let vals = q.component8_soa(axis, xb);

@@ -159,7 +159,7 @@ pub enum PressureUnknown {
     /// The pressure itself: `pressure` is the warm start on entry and the solution on exit.
     Pressure,
     /// An increment over `pressure`, whose impulse the caller has already applied to `vel` (the
-    /// second-order splitting, [`crate::fluid::forces::pressure_predictor`]): the solve starts
+    /// second-order splitting, [`crate::fluid::forces::half_step_forcing`]): the solve starts
     /// from a zero increment and adds the result to `pressure`.
     Increment,
 }
