@@ -18,7 +18,6 @@ use crate::fluid::{self, FluidGeometry, FluidParams, FluidState, FluidWorkspace,
 use crate::grid::{CellFlags, DomainBoundaries, GridDims, Obstacle};
 use crate::timing::StageTimes;
 use crate::tracers::{TracerParams, TracerSet};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Everything that defines a simulation and is not state.
@@ -317,7 +316,14 @@ impl Simulation {
             )
         })?;
         fl.record_projection(dt);
-        let max_speed = check_finite(&fl.vel, params.blowup_speed, "pressure", step)?;
+        // One pass over the final velocity: blow-up check, CFL, energy, momentum, divergence.
+        let summary = timers.time("diagnostics", || {
+            fluid::summary::summarize(&fl.vel, &geometry.flags, periodic, params.fluid.density)
+        });
+        let max_speed = check_speed(summary.max_abs, params.blowup_speed, "pressure", step)?;
+        diagnostics.kinetic_energy = summary.kinetic_energy;
+        diagnostics.momentum = summary.momentum;
+        diagnostics.max_divergence = summary.max_divergence;
         // The velocity is final for this substep (the stages below do not touch it).
         diagnostics.cfl = (dt * max_speed / params.grid.dx) as f64;
         timers
@@ -345,83 +351,19 @@ impl Simulation {
     }
 
     fn update_diagnostics(&mut self) {
-        let vel = &self.state.fluid.vel;
-        let d = vel.dims;
-        let rho = self.params.fluid.density as f64;
-        let cell_vol = (d.dx as f64).powi(3);
-        let periodic = self.geometry.bc.periodic_axes();
-        let mut ke = 0.0;
-        let mut mom = [0.0; 3];
-        for a in 0..3 {
-            // Face weights: ½ on the two boundary layers of a wall axis (each half outside the
-            // fluid), 0 on the duplicate last layer of a periodic axis (counted once), 1 elsewhere.
-            let s = d.face_shape(a);
-            let layer_weight = |f: usize| -> f64 {
-                if periodic[a] {
-                    if f == d.n[a] {
-                        0.0
-                    } else {
-                        1.0
-                    }
-                } else if f == 0 || f == d.n[a] {
-                    0.5
-                } else {
-                    1.0
-                }
-            };
-            // Per-row partial sums, added in row order: deterministic for any thread count.
-            let rows: Vec<(f64, f64)> = vel.c[a]
-                .par_chunks(s[0])
-                .enumerate()
-                .map(|(row, u)| {
-                    let (j, k) = (row % s[1], row / s[1]);
-                    // Four-lane sums (vectorizable, fixed order), then the layer weights: along x
-                    // only the row's two end faces have their own weight.
-                    let (mut e4, mut m4) = ([0.0f64; 4], [0.0f64; 4]);
-                    let chunks = u.chunks_exact(4);
-                    let (mut e, mut m) = (0.0f64, 0.0f64);
-                    for &x in chunks.remainder() {
-                        e += (x as f64) * (x as f64);
-                        m += x as f64;
-                    }
-                    for c in chunks {
-                        for l in 0..4 {
-                            e4[l] += (c[l] as f64) * (c[l] as f64);
-                            m4[l] += c[l] as f64;
-                        }
-                    }
-                    e += (e4[0] + e4[1]) + (e4[2] + e4[3]);
-                    m += (m4[0] + m4[1]) + (m4[2] + m4[3]);
-                    if a == 0 {
-                        for i in [0, u.len() - 1] {
-                            let (x, w) = (u[i] as f64, layer_weight(i));
-                            e -= (1.0 - w) * x * x;
-                            m -= (1.0 - w) * x;
-                        }
-                    } else {
-                        let w = layer_weight(if a == 1 { j } else { k });
-                        e *= w;
-                        m *= w;
-                    }
-                    (e, m)
-                })
-                .collect();
-            let (e, m) = rows.iter().fold((0.0, 0.0), |acc, r| (acc.0 + r.0, acc.1 + r.1));
-            ke += e;
-            mom[a] = m * rho * cell_vol;
-        }
-        let diag = &mut self.diagnostics;
-        diag.kinetic_energy = 0.5 * rho * cell_vol * ke;
-        diag.momentum = mom;
-        diag.fiber_momentum = self.state.fibers.momentum();
-        diag.max_divergence = fluid::project::max_divergence(vel, &self.geometry.flags);
+        // The fluid's figures were taken off the final velocity by the last substep.
+        self.diagnostics.fiber_momentum = self.state.fibers.momentum();
     }
 }
 
 /// Fail with the stage's name if any velocity is NaN/Inf or above `limit` m/s; else the largest
 /// |u| (m/s).
 pub fn check_finite(vel: &crate::grid::MacVelocity, limit: f32, stage: &'static str, step: u64) -> SimResult<f32> {
-    let m = vel.max_abs_checked();
+    check_speed(vel.max_abs_checked(), limit, stage, step)
+}
+
+/// [`check_finite`] from the largest |u| already taken (`None`: some velocity is NaN/Inf).
+fn check_speed(m: Option<f32>, limit: f32, stage: &'static str, step: u64) -> SimResult<f32> {
     let bad = m.is_none();
     let m = m.unwrap_or(f32::NAN);
     if bad || !(m <= limit) {

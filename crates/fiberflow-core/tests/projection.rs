@@ -348,3 +348,55 @@ fn one_and_two_threads_are_bitwise_equal() {
         }
     }
 }
+
+/// `Σ (∇·u)²` over fluid cells (1/s², in f64 from the f32 faces).
+fn divergence_sq(vel: &MacVelocity, flags: &CellFlags) -> f64 {
+    let d = vel.dims;
+    let mut s = 0.0f64;
+    for k in 0..d.n[2] {
+        for j in 0..d.n[1] {
+            for i in 0..d.n[0] {
+                if flags.is_solid(i, j, k) {
+                    continue;
+                }
+                let mut flux = 0.0f64;
+                for (a, [di, dj, dk]) in [[1, 0, 0], [0, 1, 0], [0, 0, 1]].into_iter().enumerate() {
+                    flux += vel.c[a][d.face(a, i + di, j + dj, k + dk)] as f64 - vel.c[a][d.face(a, i, j, k)] as f64;
+                }
+                let div = flux / d.dx as f64;
+                s += div * div;
+            }
+        }
+    }
+    s
+}
+
+/// At a loose target (≥ 1e-3, e.g. the f32 round-off floor a step applies) CG stops on its f32
+/// recursive residual without recomputing `b − A x`: the reported residual must still be the true
+/// one to within 1e-5 of ‖b‖. The true one is taken from the projected velocity itself:
+/// `b − A p = −(ρ dx/dt) ∇·u_new` cell by cell, so `‖b − A p‖/‖b‖ = ‖∇·u_new‖/‖∇·u*‖`.
+#[test]
+fn loose_tolerance_reports_the_true_residual() {
+    for (label, case) in [
+        ("outflow 24^3", Case::new([24, 24, 24], open_top(), &[])),
+        ("obstacles 20^3", Case::new([20, 20, 20], open_top(), &obstacles())),
+    ] {
+        for tol in [2e-3, 1e-2] {
+            let mut vel = case.random_field(11);
+            let before = divergence_sq(&vel, &case.flags).sqrt();
+            let mut p = vec![0.0; case.dims().cells()];
+            let stats = case.project(&mut vel, &mut p, PressureSolver::Mgpcg, tol);
+            let truth = divergence_sq(&vel, &case.flags).sqrt() / before;
+            println!(
+                "{label} tol {tol:.0e}: reported {:.4e}, true {truth:.4e}, {} iterations",
+                stats.residual, stats.iterations
+            );
+            assert!(stats.converged && stats.residual <= tol, "{label}: {stats:?}");
+            assert!(
+                (stats.residual - truth).abs() <= 1e-5,
+                "{label} tol {tol:.0e}: reported residual {:.4e}, true {truth:.4e}",
+                stats.residual
+            );
+        }
+    }
+}

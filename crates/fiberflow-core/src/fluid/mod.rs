@@ -2,7 +2,8 @@
 //!
 //! `∂u/∂t + (u·∇)u = −∇p/ρ + ν∇²u + g + f`, `∇·u = 0`, split into stages (Stam 1999):
 //! body forces ([`forces`]) → advection ([`advect`]) → implicit viscosity ([`viscosity`]) →
-//! boundary conditions ([`boundary`]) → pressure projection ([`project`]).
+//! boundary conditions ([`boundary`]) → pressure projection ([`project`]); [`summary`] then
+//! reads what the diagnostics and the blow-up check need off the final velocity.
 //! [`FluidParams`] are the knobs, [`FluidState`] the fields a checkpoint holds, and
 //! [`FluidWorkspace`] the scratch that is rebuilt, never saved.
 
@@ -10,6 +11,7 @@ pub mod advect;
 pub mod boundary;
 pub mod forces;
 pub mod project;
+pub mod summary;
 pub mod viscosity;
 
 use crate::grid::{CellFlags, DomainBoundaries, FaceMasks, GridDims, MacVelocity};

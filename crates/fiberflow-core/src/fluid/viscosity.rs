@@ -54,6 +54,9 @@ pub struct ViscosityWorkspace {
     mask: [Vec<u8>; 3],
     /// Diagonal weight D (sum of neighbour weights).
     diag: [Vec<u8>; 3],
+    /// Per row along x: 1 when every face of the row but the two end faces is an unknown with six
+    /// unknown neighbours (only those two then take the general path).
+    full_row: [Vec<u8>; 3],
     /// Faces whose right-hand side has a known boundary part `α·R_f`: `R_f` is
     /// `Σ u[known] + ghost`, the known faces' values read at solve time (inflow speeds may change).
     rhs: [Vec<BoundaryRhs>; 3],
@@ -77,7 +80,12 @@ const FACE_BITS: u32 = KNOWN_LO - 1;
 
 impl ViscosityWorkspace {
     pub fn bytes(&self) -> usize {
-        self.mask.iter().chain(self.diag.iter()).map(Vec::len).sum::<usize>()
+        self.mask
+            .iter()
+            .chain(&self.diag)
+            .chain(&self.full_row)
+            .map(Vec::len)
+            .sum::<usize>()
             + self
                 .rhs
                 .iter()
@@ -195,6 +203,10 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
                 }
             }
         }
+        ws.full_row[a] = mask
+            .chunks_exact(s[0])
+            .map(|row| u8::from(s[0] > 2 && row[1..s[0] - 1].iter().all(|&m| m == FULL)))
+            .collect();
         ws.mask[a] = mask;
         ws.diag[a] = diag;
         ws.rhs[a] = rhs;
@@ -313,6 +325,7 @@ struct System<'a> {
     len: [usize; 3],
     mask: &'a [u8],
     diag: &'a [u8],
+    full_row: &'a [u8],
     alpha: f32,
     /// `1/(1 + α·D)` for every D (at most 2 per side, 12 in all).
     inv_tab: [f32; 13],
@@ -327,6 +340,7 @@ impl<'a> System<'a> {
             len: [0, 1, 2].map(|b| if periodic[b] { dims.n[b] } else { s[b] }),
             mask: &ws.mask[a],
             diag: &ws.diag[a],
+            full_row: &ws.full_row[a],
             alpha,
             inv_tab: std::array::from_fn(|dd| 1.0 / (1.0 + alpha * dd as f32)),
         }
@@ -343,6 +357,14 @@ impl<'a> System<'a> {
     }
 }
 
+/// The faces of a row (`n0` long) that may need the general path after the branch-free interior
+/// formula: only the two end faces of a full row, else all.
+#[inline]
+fn general_faces(full: bool, n0: usize) -> impl Iterator<Item = usize> {
+    let (lo, hi) = if full { (1, n0 - 1) } else { (n0, n0) };
+    (0..lo).chain(hi..n0)
+}
+
 /// One Jacobi sweep on unknown faces (`y = x` elsewhere), in correction form `y = x + r/(1+αD)`
 /// with `r = b − A x` (the same iterate as `D⁻¹(b + α Σ_nbrs x)`, but the rounding of the
 /// reciprocal scales only the shrinking correction, so the sweeps add no bias to Σu, the
@@ -354,6 +376,7 @@ fn jacobi_sweep(sys: &System, b: &[f32], x: &[f32], y: &mut [f32], with_b: bool)
         len,
         mask,
         diag,
+        full_row,
         alpha,
         ref inv_tab,
         ..
@@ -385,7 +408,7 @@ fn jacobi_sweep(sys: &System, b: &[f32], x: &[f32], y: &mut [f32], with_b: bool)
                     oo[i] = c[i] + res * inv;
                 }
             }
-            for i in 0..n0 {
+            for i in general_faces(vector && full_row[row] != 0, n0) {
                 let f = base + i;
                 let m = mask[f];
                 if vector && i > 0 && i + 1 < n0 && m == FULL {
@@ -423,6 +446,7 @@ fn apply(sys: &System, x: &[f32], out: &mut [f32]) -> f64 {
         len,
         mask,
         diag,
+        full_row,
         alpha,
         ..
     } = *sys;
@@ -446,7 +470,7 @@ fn apply(sys: &System, x: &[f32], out: &mut [f32]) -> f64 {
                     oo[i] = dg * c[i] - alpha * sum;
                 }
             }
-            for i in 0..n0 {
+            for i in general_faces(vector && full_row[row] != 0, n0) {
                 let f = base + i;
                 let m = mask[f];
                 if vector && i > 0 && i + 1 < n0 && m == FULL {

@@ -278,35 +278,41 @@ fn residual_restrict(
         .with_min_len(fine.min_slabs())
         .enumerate()
         .for_each_init(
-            || vec![0.0f32; n0 * n1],
-            |slab, (k, out)| {
+            || vec![0.0f32; n0 * (n1 + 1)],
+            |buf, (k, out)| {
+                let (slab, tmp) = buf.split_at_mut(n0 * n1);
                 for (j, row) in slab.chunks_exact_mut(n0).enumerate() {
                     let base = n0 * (j + n1 * k);
                     fine.row_into(x, j, k, Some(&b[base..base + n0]), row);
                 }
-                restrict_slab(axes, n0, slab, c0, out);
+                restrict_slab(axes, n0, slab, c0, tmp, out);
             },
         );
     combine_planes(axes, coarse, planes, bc);
 }
 
-/// Slab `slab` (`n0` wide) restricted in x and y into the coarse plane `out` (`c0` wide).
+/// Slab `slab` (`n0` wide) restricted into the coarse plane `out` (`c0` wide): per coarse row,
+/// first in y (the fine rows weighted into `tmp`, a contiguous vectorizable loop), then in x (the
+/// table-driven gather, once per coarse row rather than once per fine row).
 #[inline]
-fn restrict_slab(axes: &[Axis; 3], n0: usize, slab: &[f32], c0: usize, out: &mut [f32]) {
+fn restrict_slab(axes: &[Axis; 3], n0: usize, slab: &[f32], c0: usize, tmp: &mut [f32], out: &mut [f32]) {
+    let tmp = &mut tmp[..n0];
     for (jc, orow) in out.chunks_exact_mut(c0).enumerate() {
-        orow.fill(0.0);
+        tmp.fill(0.0);
         for &(fj, wy) in &axes[1].r[jc] {
             if wy == 0.0 {
                 continue;
             }
             let row = &slab[n0 * fj as usize..n0 * (fj as usize + 1)];
-            for (o, rx) in orow.iter_mut().zip(&axes[0].r) {
-                let sx = rx[0].1 * row[rx[0].0 as usize]
-                    + rx[1].1 * row[rx[1].0 as usize]
-                    + rx[2].1 * row[rx[2].0 as usize]
-                    + rx[3].1 * row[rx[3].0 as usize];
-                *o += wy * sx;
+            for (t, &v) in tmp.iter_mut().zip(row) {
+                *t += wy * v;
             }
+        }
+        for (o, rx) in orow.iter_mut().zip(&axes[0].r) {
+            *o = rx[0].1 * tmp[rx[0].0 as usize]
+                + rx[1].1 * tmp[rx[1].0 as usize]
+                + rx[2].1 * tmp[rx[2].0 as usize]
+                + rx[3].1 * tmp[rx[3].0 as usize];
         }
     }
 }

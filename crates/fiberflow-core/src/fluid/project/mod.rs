@@ -375,7 +375,7 @@ pub fn project_with(
 /// Row `(j, k)` of the right-hand side `b_c = −scale · Σ_faces u·n` (`n` outward) into `out`,
 /// for every cell of the row (solid cells included; callers mask them).
 #[inline]
-fn rhs_row(vel: &MacVelocity, scale: f32, j: usize, k: usize, out: &mut [f32]) {
+pub(crate) fn rhs_row(vel: &MacVelocity, scale: f32, j: usize, k: usize, out: &mut [f32]) {
     let d = vel.dims;
     let n0 = d.n[0];
     let u0 = d.face(0, 0, j, k);

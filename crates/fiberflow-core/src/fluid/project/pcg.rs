@@ -5,7 +5,10 @@
 //! Vectors are f32, every inner product is accumulated in f64 over fixed chunks. When the
 //! recursively updated residual reaches the tolerance the true residual `b − A x` is recomputed;
 //! if f32 round-off has let the two drift apart the iteration restarts from the true residual,
-//! so the reported residual is always the true one. On a closed domain the right-hand side has
+//! so the reported residual is always the true one. A loose target (≥ [`TRUST_RECURSIVE`], such
+//! as the round-off floor a time step applies) is three decades above that drift and is met on
+//! the recursive residual alone (one pass less; `tests/projection.rs` checks the reported value
+//! against `‖∇·u‖` of the projected velocity). On a closed domain the right-hand side has
 //! been projected onto the range of `A`; the preconditioned residual is projected too, so the
 //! iterates never accumulate a null-space component.
 
@@ -14,6 +17,11 @@ use super::SolveStats;
 
 /// Iterations without a new smallest recursive residual after which CG is considered stagnant.
 const STALL_ITERATIONS: usize = 20;
+
+/// Relative targets at or above this are met on the recursive residual alone, without the
+/// true-residual pass: over the few iterations such a target takes, the f32 recursion drifts from
+/// `b − A x` by ~1e-6·‖b‖ (measured on the plume: under 2e-6), three decades below it.
+pub(crate) const TRUST_RECURSIVE: f64 = 1e-3;
 
 /// The vectors PCG needs, all of the fine level's length.
 pub(crate) struct CgVectors<'a> {
@@ -102,6 +110,9 @@ pub(crate) fn solve(
         // ‖r‖ is ordinary CG behaviour (it minimizes the energy norm, not ‖r‖).
         let near_floor = best.sqrt() < 1e-4 * bnorm;
         let stagnated = breakdown || (near_floor && stall >= STALL_ITERATIONS) || !(rr <= 1e4 * best);
+        if rr.sqrt() <= target && tol >= TRUST_RECURSIVE && !stagnated {
+            break;
+        }
         if rr.sqrt() <= target || stagnated {
             if pending != 0.0 {
                 x_update(x, d, pending);
@@ -138,7 +149,8 @@ pub(crate) fn solve(
     if pending != 0.0 {
         x_update(x, d, pending);
     }
-    if !rr_is_true {
+    let met_loosely = tol >= TRUST_RECURSIVE && rr.sqrt() <= target;
+    if !rr_is_true && !met_loosely {
         rr = true_residual(x, r);
     }
     let res = rr.sqrt() / bnorm;

@@ -397,13 +397,29 @@ impl Level {
                 .for_each(|(k, o)| {
                     for j in 0..n1 {
                         let base = n0 * (j + n1 * k);
-                        for i in 0..n0 {
-                            let m = self.mask[base + i];
-                            o[n0 * j + i] = if (i + j + k) % 2 == color {
-                                omega * b[base + i] * inv[(m & FACES) as usize]
+                        let (orow, brow) = (&mut o[n0 * j..n0 * (j + 1)], &b[base..base + n0]);
+                        let mrow = &self.mask[base..base + n0];
+                        // Cell i is of the colour when (i + parity) is even.
+                        let parity = (j + k + color) % 2;
+                        let cell = |i: usize| {
+                            if (i + parity).is_multiple_of(2) {
+                                omega * brow[i] * inv[(mrow[i] & FACES) as usize]
                             } else {
                                 0.0
-                            };
+                            }
+                        };
+                        if n0 > 2 && self.full_row[j + n1 * k] != 0 {
+                            // Interior cells all have the same diagonal: a branch-free loop.
+                            let w = omega * inv[FACES as usize];
+                            for i in 1..n0 - 1 {
+                                orow[i] = if (i + parity) & 1 == 0 { w * brow[i] } else { 0.0 };
+                            }
+                            orow[0] = cell(0);
+                            orow[n0 - 1] = cell(n0 - 1);
+                        } else {
+                            for (i, o) in orow.iter_mut().enumerate() {
+                                *o = cell(i);
+                            }
                         }
                     }
                 });
