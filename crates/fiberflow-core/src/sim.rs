@@ -257,23 +257,51 @@ impl Simulation {
         let half_pressure = params.fluid.splitting == fluid::Splitting::HalfPressure && fl.pressure_usable(dt);
         let (g, rho) = (params.fluid.body_acceleration, params.fluid.density);
         if half_pressure {
+            // The first halves, written straight into the advection's input field.
             timers.time("body_forces", || {
-                fluid::forces::half_step_forcing(&mut fl.vel, &mut fl.force, &fl.pressure, geometry, g, rho, dt, false)
+                fluid::forces::half_step_forcing_into(
+                    &fl.vel,
+                    &mut workspace.advect.src,
+                    &mut fl.force,
+                    &fl.pressure,
+                    geometry,
+                    g,
+                    rho,
+                    dt,
+                )
             });
         }
-        timers.time("advection", || {
-            fluid::advect::advect(
-                &mut fl.vel,
-                &geometry.masks,
-                periodic,
-                params.fluid.advection,
-                dt,
-                &mut workspace.advect,
-            )
-        })?;
+        {
+            // The second halves run on each advected row as soon as it is written.
+            let rows =
+                half_pressure.then(|| fluid::forces::half_step_rows(&fl.force, &fl.pressure, geometry, g, rho, dt));
+            let hook = |axis: usize, row: usize, out: &mut [f32]| {
+                if let Some(r) = &rows {
+                    r.row(axis, row, out)
+                }
+            };
+            let source = if half_pressure {
+                fluid::advect::Source::Workspace
+            } else {
+                fluid::advect::Source::Vel
+            };
+            timers.time("advection", || {
+                fluid::advect::advect(
+                    &mut fl.vel,
+                    &geometry.masks,
+                    periodic,
+                    params.fluid.advection,
+                    dt,
+                    &mut workspace.advect,
+                    source,
+                    rows.is_some().then_some(&hook as &fluid::advect::RowHook<'_>),
+                )
+            })?;
+        }
         timers.time("body_forces", || {
             if half_pressure {
-                fluid::forces::half_step_forcing(&mut fl.vel, &mut fl.force, &fl.pressure, geometry, g, rho, dt, true)
+                fluid::forces::clear_accumulator(&mut fl.force);
+                fluid::boundary::sync_periodic(&mut fl.vel, &geometry.bc);
             } else {
                 // Chorin splitting: the whole forcing after the advection, so that what is advected
                 // is the projected (divergence-free, wall-respecting) velocity.

@@ -63,13 +63,71 @@ pub fn half_step_forcing(
     dt: f32,
     clear: bool,
 ) {
-    let k = 0.5 * dt as f64 / (density as f64 * vel.dims.dx as f64);
+    let k = half_impulse(vel.dims, density, dt);
     let forcing = crate::fluid::project::Forcing {
         force,
         gravity,
         h: 0.5 * dt,
         clear,
     };
-    crate::fluid::project::apply_forcing_and_gradient(vel, pressure, &geom.masks, &geom.bc, k, Some(forcing));
+    crate::fluid::project::apply_forcing_and_gradient(vel, pressure, &geom.masks, &geom.bc, k, Some(forcing), None);
     crate::fluid::boundary::sync_periodic(vel, &geom.bc);
+}
+
+/// The first half of [`half_step_forcing`] written to `to` (`to = from` forced, one pass: the
+/// advection's copy of its input field comes for free).
+#[allow(clippy::too_many_arguments)]
+pub fn half_step_forcing_into(
+    from: &MacVelocity,
+    to: &mut MacVelocity,
+    force: &mut MacVelocity,
+    pressure: &[f32],
+    geom: &FluidGeometry,
+    gravity: [f32; 3],
+    density: f32,
+    dt: f32,
+) {
+    let k = half_impulse(from.dims, density, dt);
+    let forcing = crate::fluid::project::Forcing {
+        force,
+        gravity,
+        h: 0.5 * dt,
+        clear: false,
+    };
+    let (masks, bc) = (&geom.masks, &geom.bc);
+    crate::fluid::project::apply_forcing_and_gradient(to, pressure, masks, bc, k, Some(forcing), Some(from));
+    crate::fluid::boundary::sync_periodic(to, bc);
+}
+
+/// The second half of [`half_step_forcing`] as a row kernel, for the advection to run on each row
+/// it has just written ([`crate::fluid::advect::advect`]); the caller clears the accumulator.
+pub(crate) fn half_step_rows<'a>(
+    force: &'a MacVelocity,
+    pressure: &'a [f32],
+    geom: &'a FluidGeometry,
+    gravity: [f32; 3],
+    density: f32,
+    dt: f32,
+) -> crate::fluid::project::GradientRows<'a, f32> {
+    let k = half_impulse(force.dims, density, dt);
+    crate::fluid::project::GradientRows::new(
+        pressure,
+        &geom.masks,
+        &geom.bc,
+        force.dims,
+        k,
+        Some((force, gravity, 0.5 * dt)),
+    )
+}
+
+/// `k = (dt/2)/(ρ·dx)`: half of the pressure impulse per pascal of difference.
+fn half_impulse(dims: crate::grid::GridDims, density: f32, dt: f32) -> f64 {
+    0.5 * dt as f64 / (density as f64 * dims.dx as f64)
+}
+
+/// Zero the force-density accumulator.
+pub fn clear_accumulator(force: &mut MacVelocity) {
+    for c in force.c.iter_mut() {
+        c.par_iter_mut().for_each(|x| *x = 0.0);
+    }
 }

@@ -54,7 +54,24 @@ impl AdvectWorkspace {
     }
 }
 
-/// Advect `vel` by itself over `dt` seconds with `scheme`.
+/// A kernel run on each face row of the advected field just after it is written (while it is in
+/// the cache): `(axis, row, values)`, row `row` along x of component `axis`.
+pub type RowHook<'a> = dyn Fn(usize, usize, &mut [f32]) + Sync + 'a;
+
+/// Where the field to advect is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// In `vel` (copied into the workspace first).
+    Vel,
+    /// Already in the workspace's `src` (written there by the stage before, e.g. the first half
+    /// of the forcing); `vel` then only provides the fixed faces, which both share.
+    Workspace,
+}
+
+/// Advect the field by itself over `dt` seconds with `scheme` into `vel`, then run `post` (if
+/// any) on every row of the result: fused into the semi-Lagrangian pass, one more pass for the
+/// other schemes.
+#[allow(clippy::too_many_arguments)]
 pub fn advect(
     vel: &mut MacVelocity,
     masks: &FaceMasks,
@@ -62,14 +79,16 @@ pub fn advect(
     scheme: AdvectionScheme,
     dt: f32,
     ws: &mut AdvectWorkspace,
+    source: Source,
+    post: Option<&RowHook<'_>>,
 ) -> SimResult<()> {
-    if scheme == AdvectionScheme::None {
-        return Ok(());
+    if source == Source::Vel && (scheme != AdvectionScheme::None || post.is_some()) {
+        copy_into(&mut ws.src, vel);
     }
-    copy_into(&mut ws.src, vel);
     match scheme {
         AdvectionScheme::SemiLagrangian => {
-            semi_lagrangian::advect_field(&ws.src, &ws.src, vel, masks, periodic, dt);
+            semi_lagrangian::advect_field_then(&ws.src, &ws.src, vel, masks, periodic, dt, post);
+            return Ok(());
         }
         AdvectionScheme::MacCormack => {
             maccormack::maccormack(&ws.src, vel, masks, periodic, dt, &mut ws.tmp1, &mut ws.tmp2);
@@ -80,9 +99,27 @@ pub fn advect(
         AdvectionScheme::FosterMetaxas => {
             foster_metaxas::advect(&ws.src, vel, masks, periodic, dt)?;
         }
-        AdvectionScheme::None => unreachable!(),
+        AdvectionScheme::None => {
+            if source == Source::Workspace {
+                copy_into(vel, &ws.src);
+            }
+        }
+    }
+    if let Some(post) = post {
+        for_each_row(vel, post);
     }
     Ok(())
+}
+
+/// Run `hook` on every face row of `vel`.
+pub(crate) fn for_each_row(vel: &mut MacVelocity, hook: &RowHook<'_>) {
+    use rayon::prelude::*;
+    let dims = vel.dims;
+    for (a, c) in vel.c.iter_mut().enumerate() {
+        c.par_chunks_mut(dims.face_shape(a)[0])
+            .enumerate()
+            .for_each(|(row, o)| hook(a, row, o));
+    }
 }
 
 pub(crate) fn copy_into(dst: &mut MacVelocity, src: &MacVelocity) {
@@ -116,7 +153,19 @@ mod timing {
             let best = crate::timing::best_of_ms(
                 15,
                 || vel.clone(),
-                |mut v| advect(&mut v, &masks, [false; 3], scheme, 1.0 / n as f32, &mut ws).unwrap(),
+                |mut v| {
+                    advect(
+                        &mut v,
+                        &masks,
+                        [false; 3],
+                        scheme,
+                        1.0 / n as f32,
+                        &mut ws,
+                        Source::Vel,
+                        None,
+                    )
+                    .unwrap()
+                },
             );
             let faces: usize = (0..3).map(|a| dims.faces(a)).sum();
             println!(

@@ -44,6 +44,19 @@ pub fn advect_field(
     periodic: [bool; 3],
     dt: f32,
 ) {
+    advect_field_then(vel, q, out, masks, periodic, dt, None);
+}
+
+/// [`advect_field`], then `post` on each row of `out` as soon as it is written.
+pub fn advect_field_then(
+    vel: &MacVelocity,
+    q: &MacVelocity,
+    out: &mut MacVelocity,
+    masks: &FaceMasks,
+    periodic: [bool; 3],
+    dt: f32,
+    post: Option<&super::RowHook<'_>>,
+) {
     let dims = vel.dims;
     let sampler = VelocitySampler::new(vel, periodic);
     let q_sampler = VelocitySampler::new(q, periodic);
@@ -102,6 +115,9 @@ pub fn advect_field(
                         let x = dims.face_pos(axis, i, j, k);
                         q_sampler.component(axis, backtrace_from(&sampler, x, u1[i], dt))
                     };
+                }
+                if let Some(post) = post {
+                    post(axis, row, o);
                 }
             });
     }

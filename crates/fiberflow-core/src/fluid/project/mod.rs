@@ -488,7 +488,7 @@ pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
     bc: &DomainBoundaries,
     k: f64,
 ) {
-    apply_forcing_and_gradient(vel, p, masks, bc, k, None);
+    apply_forcing_and_gradient(vel, p, masks, bc, k, None, None);
 }
 
 /// Body forces fused into [`apply_gradient`]: `u += h·(g_axis + f)` on each non-fixed face just
@@ -503,106 +503,154 @@ pub(crate) struct Forcing<'a> {
     pub clear: bool,
 }
 
-/// [`apply_gradient`], with the body forces of `forcing` (if any) applied first in the same pass.
+/// The row kernel of [`apply_forcing_and_gradient`], also run by the advection on each row it has
+/// just written: `u += h·(g_axis + f)` (with a forcing), then `u −= k·(p_hi − p_lo)`, on the
+/// non-fixed faces of one face row.
+pub(crate) struct GradientRows<'a, T> {
+    p: &'a [T],
+    masks: &'a FaceMasks,
+    dims: GridDims,
+    periodic: [bool; 3],
+    k: f64,
+    /// The accumulator, `g` and `h`.
+    forcing: Option<(&'a MacVelocity, [f32; 3], f32)>,
+}
+
+impl<'a, T: Copy + Into<f64> + Sync> GradientRows<'a, T> {
+    pub fn new(
+        p: &'a [T],
+        masks: &'a FaceMasks,
+        bc: &DomainBoundaries,
+        dims: GridDims,
+        k: f64,
+        forcing: Option<(&'a MacVelocity, [f32; 3], f32)>,
+    ) -> Self {
+        Self {
+            p,
+            masks,
+            dims,
+            periodic: bc.periodic_axes(),
+            k,
+            forcing,
+        }
+    }
+
+    /// Face row `row` (along x) of component `axis`, `out` its values.
+    pub fn row(&self, axis: usize, row: usize, out: &mut [f32]) {
+        let d = self.dims;
+        let (n, periodic, k, p) = (d.n, self.periodic, self.k, self.p);
+        let s = d.face_shape(axis);
+        let base = row * s[0];
+        let fx = &self.masks.fixed[axis][base..base + s[0]];
+        let cell_row = |j: usize, kk: usize| &p[d.cell(0, j, kk)..d.cell(0, j, kk) + n[0]];
+        let j = row % s[1];
+        let kk = row / s[1];
+        // Branch-free inner loops (selects, so they vectorize): fixed faces keep their value.
+        if let Some((force, gravity, h)) = self.forcing {
+            let (g, f) = (gravity[axis], &force.c[axis][base..base + s[0]]);
+            for ((o, &f), &fx) in out.iter_mut().zip(f).zip(fx) {
+                let forced = *o + h * (g + f);
+                *o = if fx == 0 { forced } else { *o };
+            }
+        }
+        let update = |o: &mut f32, fx: u8, p_lo: f64, p_hi: f64| {
+            let v = (*o as f64 - k * (p_hi - p_lo)) as f32;
+            *o = if fx == 0 { v } else { *o };
+        };
+        if axis == 0 {
+            let pr = cell_row(j, kk);
+            let n0 = n[0];
+            let wrap = periodic[0];
+            let edge = |i: usize| -> f64 {
+                if wrap {
+                    pr[if i == 0 { n0 - 1 } else { 0 }].into()
+                } else {
+                    0.0
+                }
+            };
+            // Faces 1..n0−1 lie between cells i−1 and i; faces 0 and n0 on the domain sides.
+            update(&mut out[0], fx[0], edge(0), pr[0].into());
+            for ((o, &f), (lo, hi)) in out[1..n0]
+                .iter_mut()
+                .zip(&fx[1..n0])
+                .zip(pr[..n0 - 1].iter().zip(&pr[1..n0]))
+            {
+                update(o, f, (*lo).into(), (*hi).into());
+            }
+            update(&mut out[n0], fx[n0], pr[n0 - 1].into(), edge(n0));
+        } else {
+            // Face index `f` along `axis`: between cell rows f−1 and f.
+            let f = if axis == 1 { j } else { kk };
+            let at = |g: usize| if axis == 1 { cell_row(g, kk) } else { cell_row(j, g) };
+            let lo = if f > 0 {
+                Some(at(f - 1))
+            } else if periodic[axis] {
+                Some(at(n[axis] - 1))
+            } else {
+                None
+            };
+            let hi = if f < n[axis] {
+                Some(at(f))
+            } else if periodic[axis] {
+                Some(at(0))
+            } else {
+                None
+            };
+            match (lo, hi) {
+                (Some(lo), Some(hi)) => {
+                    for ((o, &f), (lo, hi)) in out.iter_mut().zip(fx).zip(lo.iter().zip(hi)) {
+                        update(o, f, (*lo).into(), (*hi).into());
+                    }
+                }
+                _ => {
+                    for i in 0..s[0] {
+                        let p_lo = lo.map_or(0.0, |r| r[i].into());
+                        let p_hi = hi.map_or(0.0, |r| r[i].into());
+                        update(&mut out[i], fx[i], p_lo, p_hi);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// [`apply_gradient`], with the body forces of `forcing` (if any) applied first in the same pass;
+/// with `from`, each row of `vel` is first copied from it (so `vel = from` forced, one pass).
 pub(crate) fn apply_forcing_and_gradient<T: Copy + Into<f64> + Sync>(
     vel: &mut MacVelocity,
     p: &[T],
     masks: &FaceMasks,
     bc: &DomainBoundaries,
     k: f64,
-    mut forcing: Option<Forcing<'_>>,
+    forcing: Option<Forcing<'_>>,
+    from: Option<&MacVelocity>,
 ) {
     let d = vel.dims;
-    let n = d.n;
-    let periodic = bc.periodic_axes();
-    let cell_row = |j: usize, kk: usize| &p[d.cell(0, j, kk)..d.cell(0, j, kk) + n[0]];
-    for axis in 0..3 {
-        let s = d.face_shape(axis);
-        let fixed = &masks.fixed[axis];
-        let (g, h, clear) = forcing
-            .as_ref()
-            .map_or((0.0, 0.0, false), |f| (f.gravity[axis], f.h, f.clear));
-        let kernel = |row: usize, out: &mut [f32], fx: &[u8], mut frow: Option<&mut [f32]>| {
-            let j = row % s[1];
-            let kk = row / s[1];
-            // Branch-free inner loops (selects, so they vectorize): fixed faces keep their value.
-            if let Some(f) = frow.as_deref() {
-                for ((o, &f), &fx) in out.iter_mut().zip(f).zip(fx) {
-                    let forced = *o + h * (g + f);
-                    *o = if fx == 0 { forced } else { *o };
+    let clear = {
+        let rows = GradientRows::new(
+            p,
+            masks,
+            bc,
+            d,
+            k,
+            forcing.as_ref().map(|f| (&*f.force, f.gravity, f.h)),
+        );
+        for axis in 0..3 {
+            let s0 = d.face_shape(axis)[0];
+            vel.c[axis].par_chunks_mut(s0).enumerate().for_each(|(row, out)| {
+                if let Some(src) = from {
+                    out.copy_from_slice(&src.c[axis][row * s0..(row + 1) * s0]);
                 }
-            }
-            if clear {
-                if let Some(f) = frow.as_deref_mut() {
-                    f.fill(0.0);
-                }
-            }
-            let update = |o: &mut f32, fx: u8, p_lo: f64, p_hi: f64| {
-                let v = (*o as f64 - k * (p_hi - p_lo)) as f32;
-                *o = if fx == 0 { v } else { *o };
-            };
-            if axis == 0 {
-                let pr = cell_row(j, kk);
-                let n0 = n[0];
-                let wrap = periodic[0];
-                let edge = |i: usize| -> f64 {
-                    if wrap {
-                        pr[if i == 0 { n0 - 1 } else { 0 }].into()
-                    } else {
-                        0.0
-                    }
-                };
-                // Faces 1..n0−1 lie between cells i−1 and i; faces 0 and n0 on the domain sides.
-                update(&mut out[0], fx[0], edge(0), pr[0].into());
-                for ((o, &f), (lo, hi)) in out[1..n0]
-                    .iter_mut()
-                    .zip(&fx[1..n0])
-                    .zip(pr[..n0 - 1].iter().zip(&pr[1..n0]))
-                {
-                    update(o, f, (*lo).into(), (*hi).into());
-                }
-                update(&mut out[n0], fx[n0], pr[n0 - 1].into(), edge(n0));
-            } else {
-                // Face index `f` along `axis`: between cell rows f−1 and f.
-                let f = if axis == 1 { j } else { kk };
-                let at = |g: usize| if axis == 1 { cell_row(g, kk) } else { cell_row(j, g) };
-                let lo = if f > 0 {
-                    Some(at(f - 1))
-                } else if periodic[axis] {
-                    Some(at(n[axis] - 1))
-                } else {
-                    None
-                };
-                let hi = if f < n[axis] {
-                    Some(at(f))
-                } else if periodic[axis] {
-                    Some(at(0))
-                } else {
-                    None
-                };
-                match (lo, hi) {
-                    (Some(lo), Some(hi)) => {
-                        for ((o, &f), (lo, hi)) in out.iter_mut().zip(fx).zip(lo.iter().zip(hi)) {
-                            update(o, f, (*lo).into(), (*hi).into());
-                        }
-                    }
-                    _ => {
-                        for i in 0..s[0] {
-                            let p_lo = lo.map_or(0.0, |r| r[i].into());
-                            let p_hi = hi.map_or(0.0, |r| r[i].into());
-                            update(&mut out[i], fx[i], p_lo, p_hi);
-                        }
-                    }
-                }
-            }
-        };
-        let rows = vel.c[axis].par_chunks_mut(s[0]).zip(fixed.par_chunks(s[0])).enumerate();
-        match forcing.as_mut() {
-            Some(f) => rows
-                .zip(f.force.c[axis].par_chunks_mut(s[0]))
-                .for_each(|((row, (out, fx)), frow)| kernel(row, out, fx, Some(frow))),
-            None => rows.for_each(|(row, (out, fx))| kernel(row, out, fx, None)),
+                rows.row(axis, row, out);
+            });
         }
+        forcing.filter(|f| f.clear)
+    };
+    if let Some(f) = clear {
+        f.force
+            .c
+            .iter_mut()
+            .for_each(|c| c.par_iter_mut().for_each(|x| *x = 0.0));
     }
 }
 
