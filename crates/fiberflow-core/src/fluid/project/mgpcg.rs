@@ -135,9 +135,22 @@ impl Hierarchy {
             .sum()
     }
 
-    /// `z = V(r)`: one V-cycle from `z = 0`; returns `z·r` (taken in the last sweep).
-    pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32]) -> f64 {
-        vcycle(fine, r, z, &mut self.levels, self.nu, true)
+    /// `z = V(r)`: one V-cycle from `z = 0`; returns `z·r` (taken in the last sweep). `scratch`
+    /// (the fine level's size) lets the fine level's smoothing run fused, out of place
+    /// ([`presmooth_restrict`], [`postsmooth_dot`]).
+    pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32], scratch: &mut [f32]) -> f64 {
+        let Some((next, tail)) = self.levels.split_first_mut() else {
+            return vcycle(fine, r, z, &mut self.levels, self.nu, true);
+        };
+        if self.nu != 1 || !fine.pair_is_pointwise() {
+            return vcycle(fine, r, z, &mut self.levels, self.nu, true);
+        }
+        let x = &mut scratch[..fine.cells()];
+        presmooth_restrict(&next.axes, fine, x, r, &next.level, &mut next.xr, &mut next.b);
+        let cells = next.level.cells();
+        let cx = &mut next.xr[..cells];
+        vcycle(&next.level, &next.b, cx, tail, self.nu, false);
+        postsmooth_dot(&next.axes, fine, x, cx, &next.level, r, z)
     }
 }
 
@@ -232,13 +245,17 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usiz
             }
         }
         Some((next, tail)) => {
-            level.sweep(x, b, 0, 1.0, true);
-            level.sweep(x, b, 1, 1.0, false);
-            for _ in 1..nu {
-                level.sweep_pair(x, b, true, 1.0);
+            if nu == 1 && level.pair_is_pointwise() {
+                presmooth_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
+            } else {
+                level.sweep(x, b, 0, 1.0, true);
+                level.sweep(x, b, 1, 1.0, false);
+                for _ in 1..nu {
+                    level.sweep_pair(x, b, true, 1.0);
+                }
+                residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
             }
             let cells = next.level.cells();
-            residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
             let cx = &mut next.xr[..cells];
             vcycle(&next.level, &next.b, cx, tail, nu, false);
             prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
@@ -288,6 +305,115 @@ fn residual_restrict(
                 restrict_slab(axes, n0, slab, c0, tmp, out);
             },
         );
+    combine_planes(axes, coarse, planes, bc);
+}
+
+thread_local! {
+    /// Per-thread scratch of [`presmooth_restrict`].
+    static SCRATCH: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The pre-smoothing from `x = 0` (one red then one black half sweep) and [`residual_restrict`]
+/// in one pass over the slabs, the same values bitwise: the two half sweeps are a pointwise
+/// function of `b` ([`Level::zero_pair_slab`]), so each task walks its range of slabs computing
+/// slab `k+1` of `x` and then the residual of slab `k`, restricted at once, while the three slabs
+/// are in its cache. The slabs just outside the range are computed into private buffers (the
+/// same values the neighbouring task writes), so no task reads what another writes.
+fn presmooth_restrict(
+    axes: &[Axis; 3],
+    fine: &Level,
+    x: &mut [f32],
+    b: &[f32],
+    coarse: &Level,
+    planes: &mut [f32],
+    bc: &mut [f32],
+) {
+    let [n0, n1, n2] = fine.n;
+    let [c0, c1, _] = coarse.n;
+    let (slab, plane) = (n0 * n1, c0 * c1);
+    let planes = &mut planes[..plane * n2];
+    let tasks = if fine.min_slabs() == usize::MAX {
+        1
+    } else {
+        rayon::current_num_threads().clamp(1, n2)
+    };
+    let per = n2.div_ceil(tasks);
+    let periodic_z = fine.periodic[2];
+    // The slab of virtual index v (None off a non-periodic side).
+    let real = |v: isize| -> Option<usize> {
+        if (0..n2 as isize).contains(&v) {
+            Some(v as usize)
+        } else if periodic_z {
+            Some(v.rem_euclid(n2 as isize) as usize)
+        } else {
+            None
+        }
+    };
+    x.par_chunks_mut(per * slab)
+        .zip(planes.par_chunks_mut(per * plane))
+        .enumerate()
+        .for_each(|(t, (xs, ps))| {
+            let k0 = (t * per) as isize;
+            let k1 = k0 + (xs.len() / slab) as isize;
+            // `b/D` of three consecutive slabs (a ring on the virtual index), the two halo slabs
+            // of `x`, a residual slab and a row: this thread's scratch, kept between calls (every
+            // value is written before it is read).
+            let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+            scratch.resize(6 * slab + n0, 0.0);
+            let (ring, rest) = scratch.split_at_mut(3 * slab);
+            let (r0, ring12) = ring.split_at_mut(slab);
+            let (r1, r2) = ring12.split_at_mut(slab);
+            let mut ring = [r0, r1, r2];
+            let (halo_lo, rest) = rest.split_at_mut(slab);
+            let (halo_hi, res) = rest.split_at_mut(slab);
+            let at = |v: isize| (v - k0 + 3) as usize % 3;
+            let fill = |ring: &mut [&mut [f32]; 3], v: isize| {
+                if let Some(k) = real(v) {
+                    fine.scaled_slab(b, k, ring[at(v)]);
+                }
+            };
+            // Slab v of x after the two half sweeps, from the ring holding v−1, v, v+1.
+            let pair = |ring: &[&mut [f32]; 3], v: isize, out: &mut [f32]| {
+                let s = |w: isize| real(w).map(|_| &ring[at(w)][..]);
+                let k = real(v).expect("a slab inside the domain");
+                fine.zero_pair_slab(b, k, s(v - 1), ring[at(v)], s(v + 1), out);
+            };
+            fill(&mut ring, k0 - 2);
+            fill(&mut ring, k0 - 1);
+            fill(&mut ring, k0);
+            if real(k0 - 1).is_some() {
+                pair(&ring, k0 - 1, halo_lo);
+            }
+            fill(&mut ring, k0 + 1);
+            pair(&ring, k0, &mut xs[..slab]);
+            for k in k0..k1 {
+                fill(&mut ring, k + 2);
+                if k + 1 < k1 {
+                    let o = (k + 1 - k0) as usize * slab;
+                    pair(&ring, k + 1, &mut xs[o..o + slab]);
+                } else if real(k + 1).is_some() {
+                    pair(&ring, k + 1, halo_hi);
+                }
+                let xs = &*xs;
+                let local = |v: isize| {
+                    let o = (v - k0) as usize * slab;
+                    &xs[o..o + slab]
+                };
+                let lo = real(k - 1).map(|_| if k == k0 { &halo_lo[..] } else { local(k - 1) });
+                let hi = real(k + 1).map(|_| if k + 1 == k1 { &halo_hi[..] } else { local(k + 1) });
+                let mid = local(k);
+                let kk = k as usize;
+                let (rs, tmp) = res.split_at_mut(slab);
+                for (j, row) in rs.chunks_exact_mut(n0).enumerate() {
+                    let base = slab * kk + n0 * j;
+                    let nbrs = fine.rows_around(j, kk, lo, mid, hi);
+                    fine.row_into_rows(&mid[n0 * j..n0 * (j + 1)], nbrs, j, kk, Some(&b[base..base + n0]), row);
+                }
+                let o = (k - k0) as usize * plane;
+                restrict_slab(axes, n0, rs, c0, tmp, &mut ps[o..o + plane]);
+            }
+            SCRATCH.with(|s| *s.borrow_mut() = scratch);
+        });
     combine_planes(axes, coarse, planes, bc);
 }
 
@@ -347,39 +473,153 @@ fn combine_planes(axes: &[Axis; 3], coarse: &Level, planes: &[f32], bc: &mut [f3
 /// into `rows` (one coarse-x row per fine slab), then in x.
 fn prolong_add(axes: &[Axis; 3], fine: &Level, xc: &[f32], coarse: &Level, rows: &mut [f32], x: &mut [f32]) {
     let [n0, n1, _] = fine.n;
-    let [c0, c1, _] = coarse.n;
+    let c0 = coarse.n[0];
     x.par_chunks_mut(n0 * n1)
         .zip(rows.par_chunks_mut(c0))
         .with_min_len(coarse.min_slabs())
         .enumerate()
-        .for_each(|(k, (out, tmp))| {
-            let pz = &axes[2].p[k];
-            for j in 0..n1 {
-                let py = &axes[1].p[j];
-                let r = |q: usize| {
-                    let (ck, wz) = pz[q / 2];
-                    let (cj, wy) = py[q % 2];
-                    let b = c0 * (cj as usize + c1 * ck as usize);
-                    (&xc[b..b + c0], wz * wy)
+        .for_each(|(k, (out, tmp))| prolong_slab(axes, fine, xc, coarse, k, tmp, out));
+}
+
+/// Slab `k` of [`prolong_add`]: `out += (P xc)` on its fluid cells, `tmp` a coarse-x row.
+#[inline]
+fn prolong_slab(
+    axes: &[Axis; 3],
+    fine: &Level,
+    xc: &[f32],
+    coarse: &Level,
+    k: usize,
+    tmp: &mut [f32],
+    out: &mut [f32],
+) {
+    let [n0, n1, _] = fine.n;
+    let [c0, c1, _] = coarse.n;
+    let pz = &axes[2].p[k];
+    for j in 0..n1 {
+        let py = &axes[1].p[j];
+        let r = |q: usize| {
+            let (ck, wz) = pz[q / 2];
+            let (cj, wy) = py[q % 2];
+            let b = c0 * (cj as usize + c1 * ck as usize);
+            (&xc[b..b + c0], wz * wy)
+        };
+        let (r0, w0) = r(0);
+        let (r1, w1) = r(1);
+        let (r2, w2) = r(2);
+        let (r3, w3) = r(3);
+        for i in 0..c0 {
+            tmp[i] = w0 * r0[i] + w1 * r1[i] + w2 * r2[i] + w3 * r3[i];
+        }
+        let base = n0 * (j + n1 * k);
+        let m = &fine.mask[base..base + n0];
+        let o = &mut out[n0 * j..n0 * (j + 1)];
+        for ((o, px), &m) in o.iter_mut().zip(&axes[0].p).zip(m) {
+            let v = px[0].1 * tmp[px[0].0 as usize] + px[1].1 * tmp[px[1].0 as usize];
+            if m & FLUID != 0 {
+                *o += v;
+            }
+        }
+    }
+}
+
+/// Raw slab pointers of one task of [`postsmooth_dot`] (each task writes only its own slabs and
+/// private buffers).
+#[derive(Clone, Copy)]
+struct Out(*mut f32);
+unsafe impl Send for Out {}
+unsafe impl Sync for Out {}
+
+/// The coarse correction and the post-smoothing (black then red half sweep, ν = 1) in one pass,
+/// the same values bitwise as [`prolong_add`] then the two sweeps, returning `out·b` after them:
+/// `out = x + P xc` is pointwise, so each task walks its slabs computing slab `k+2` of `out`, the
+/// black half sweep of slab `k+1` and the red one of slab `k`. The two slabs on each side of its
+/// range are computed into private buffers from the unchanged `x` (the values the neighbouring
+/// task computes), so no task reads what another writes.
+#[allow(clippy::too_many_arguments)]
+fn postsmooth_dot(
+    axes: &[Axis; 3],
+    fine: &Level,
+    x: &[f32],
+    xc: &[f32],
+    coarse: &Level,
+    b: &[f32],
+    out: &mut [f32],
+) -> f64 {
+    let [n0, n1, n2] = fine.n;
+    let slab = n0 * n1;
+    let c0 = coarse.n[0];
+    let tasks = if fine.min_slabs() == usize::MAX {
+        1
+    } else {
+        rayon::current_num_threads().clamp(1, n2)
+    };
+    let per = n2.div_ceil(tasks);
+    let periodic_z = fine.periodic[2];
+    let real = |v: isize| -> Option<usize> {
+        if (0..n2 as isize).contains(&v) {
+            Some(v as usize)
+        } else if periodic_z {
+            Some(v.rem_euclid(n2 as isize) as usize)
+        } else {
+            None
+        }
+    };
+    let dots: Vec<Vec<f64>> = out
+        .par_chunks_mut(per * slab)
+        .enumerate()
+        .map(|(t, os)| {
+            let k0 = (t * per) as isize;
+            let k1 = k0 + (os.len() / slab) as isize;
+            let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+            scratch.resize(4 * slab + c0, 0.0);
+            let own = Out(os.as_mut_ptr());
+            let priv_ptr = Out(scratch.as_mut_ptr());
+            // Where virtual slab v lives: own slabs, or private buffers k0−2, k0−1, k1, k1+1.
+            let at = |v: isize| -> *mut f32 {
+                let o = if (k0..k1).contains(&v) {
+                    return unsafe { own.0.add((v - k0) as usize * slab) };
+                } else if v == k0 - 2 {
+                    0
+                } else if v == k0 - 1 {
+                    1
+                } else if v == k1 {
+                    2
+                } else {
+                    debug_assert_eq!(v, k1 + 1);
+                    3
                 };
-                let (r0, w0) = r(0);
-                let (r1, w1) = r(1);
-                let (r2, w2) = r(2);
-                let (r3, w3) = r(3);
-                for i in 0..c0 {
-                    tmp[i] = w0 * r0[i] + w1 * r1[i] + w2 * r2[i] + w3 * r3[i];
+                unsafe { priv_ptr.0.add(o * slab) }
+            };
+            let tmp = unsafe { std::slice::from_raw_parts_mut(priv_ptr.0.add(4 * slab), c0) };
+            let mut dots = Vec::with_capacity((k1 - k0) as usize);
+            for step in (k0 - 2)..(k1 + 2) {
+                // Slab `step` of x + P xc.
+                if let Some(k) = real(step) {
+                    let dst = unsafe { std::slice::from_raw_parts_mut(at(step), slab) };
+                    dst.copy_from_slice(&x[slab * k..slab * (k + 1)]);
+                    prolong_slab(axes, fine, xc, coarse, k, tmp, dst);
                 }
-                let base = n0 * (j + n1 * k);
-                let m = &fine.mask[base..base + n0];
-                let o = &mut out[n0 * j..n0 * (j + 1)];
-                for ((o, px), &m) in o.iter_mut().zip(&axes[0].p).zip(m) {
-                    let v = px[0].1 * tmp[px[0].0 as usize] + px[1].1 * tmp[px[1].0 as usize];
-                    if m & FLUID != 0 {
-                        *o += v;
+                // The half sweeps: black of `step − 1` (slabs k0−1..=k1), red of `step − 2`.
+                for (v, color, lo_bound, hi_bound) in [(step - 1, 1, k0 - 1, k1), (step - 2, 0, k0, k1 - 1)] {
+                    if v < lo_bound || v > hi_bound {
+                        continue;
+                    }
+                    let Some(k) = real(v) else { continue };
+                    let nb = |w: isize| real(w).map(|_| at(w) as *const f32);
+                    // SAFETY: slab v and its neighbours are this task's own slabs or private
+                    // buffers (see `at`), all fully written above before they are read here.
+                    unsafe { fine.sweep_slab_at(at(v), nb(v - 1), nb(v + 1), b, k, color, 1.0) };
+                    if color == 0 {
+                        let xs = unsafe { std::slice::from_raw_parts(at(v) as *const f32, slab) };
+                        dots.push(super::poisson::dot_lanes(xs, &b[slab * k..slab * (k + 1)]));
                     }
                 }
             }
-        });
+            SCRATCH.with(|s| *s.borrow_mut() = scratch);
+            dots
+        })
+        .collect();
+    dots.iter().flatten().sum()
 }
 
 #[cfg(test)]
@@ -408,6 +648,43 @@ mod timing {
         }
         let cpu = (cpu_ns() - c0) as f64 / 21.0 / 1e6 / rayon::current_num_threads() as f64;
         format!("wall {b:.2} cpu/threads {cpu:.2}")
+    }
+
+    /// Mean ms of the fine level's pre-smoothing + restriction, fused (default) or separate
+    /// (`SEP=1`), from caches cold as in a time step (a 32 MB buffer is streamed before each call):
+    /// `N=64 cargo test --release -p fiberflow-core --lib presmoothing_timings -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn presmoothing_timings() {
+        rayon::scope(|_| {
+            let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
+            let dims = GridDims::new(n, n, n, 1.0);
+            let flags = CellFlags::all_fluid(dims);
+            let bc = DomainBoundaries::closed();
+            let masks = FaceMasks::build(&flags, &bc);
+            let fine = Level::fine(&flags, &masks, &bc);
+            let mut h = Hierarchy::new(&fine);
+            let c = dims.cells();
+            let b: Vec<f32> = (0..c).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
+            let mut x = vec![0.0f32; c];
+            let next = &mut h.levels[0];
+            let sep = std::env::var("SEP").is_ok();
+            let mut junk = vec![1.0f32; 8 << 20];
+            let mut el = 0.0;
+            for _ in 0..500 {
+                junk.par_iter_mut().for_each(|v| *v *= 1.0000001);
+                let t = Instant::now();
+                if sep {
+                    fine.sweep(&mut x, &b, 0, 1.0, true);
+                    fine.sweep(&mut x, &b, 1, 1.0, false);
+                    residual_restrict(&next.axes, &fine, &x, &b, &next.level, &mut next.xr, &mut next.b);
+                } else {
+                    presmooth_restrict(&next.axes, &fine, &mut x, &b, &next.level, &mut next.xr, &mut next.b);
+                }
+                el += t.elapsed().as_secs_f64();
+            }
+            println!("{} {:.3} ms", if sep { "separate" } else { "fused" }, el * 1e3 / 500.0);
+        });
     }
 
     #[test]
@@ -450,6 +727,10 @@ mod timing {
             best(|| residual_restrict(&next.axes, &fine, &x, &b, &next.level, &mut next.xr, &mut next.b))
         );
         println!(
+            "pre+restr   {} ms (fused)",
+            best(|| presmooth_restrict(&next.axes, &fine, &mut x, &b, &next.level, &mut next.xr, &mut next.b))
+        );
+        println!(
             "prolong     {} ms",
             best(|| prolong_add(&next.axes, &fine, &next.b[..cells], &next.level, &mut next.rows, &mut x))
         );
@@ -460,11 +741,91 @@ mod timing {
             })
         );
         let mut z = vec![0.0f32; c];
+        let mut q = vec![0.0f32; c];
         println!(
             "vcycle      {} ms",
             best(|| {
-                h.precondition(&fine, &b, &mut z);
+                h.precondition(&fine, &b, &mut z, &mut q);
             })
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, GridDims, Obstacle};
+
+    /// The fused pre-smoothing + restriction gives bitwise the values of the two half sweeps and
+    /// the residual restriction run one after the other, and the V-cycle with both fine-level
+    /// smoothings fused gives bitwise the V-cycle with them separate (and the same `z·r`), on walls,
+    /// outflow faces, obstacles, odd sizes and even periodic axes, with 1, 2 and 3 threads (other
+    /// slab ranges per task).
+    #[test]
+    fn fused_smoothing_equals_the_separate_half_sweeps_bitwise() {
+        let sphere = Obstacle::Sphere {
+            center: [0.5, 0.45, 0.5],
+            radius: 0.2,
+        };
+        let slab = Obstacle::Box {
+            min: [0.1, 0.6, 0.2],
+            max: [0.3, 0.9, 0.7],
+        };
+        let mut open = DomainBoundaries::closed();
+        open.set(Face::ZMax, Boundary::Outflow);
+        open.set(Face::XMin, Boundary::Outflow);
+        let mut pxy = DomainBoundaries::closed();
+        for f in [Face::XMin, Face::XMax, Face::YMin, Face::YMax] {
+            pxy.set(f, Boundary::Periodic);
+        }
+        let mut pz = open.clone();
+        pz.set(Face::ZMin, Boundary::Periodic)
+            .set(Face::ZMax, Boundary::Periodic);
+        let cases: Vec<([usize; 3], DomainBoundaries, Vec<Obstacle>)> = vec![
+            ([16, 12, 10], DomainBoundaries::closed(), vec![]),
+            ([20, 20, 20], open.clone(), vec![sphere.clone()]),
+            ([16, 16, 8], pxy, vec![sphere.clone()]),
+            ([12, 10, 8], pz, vec![slab.clone()]),
+            ([13, 9, 7], open, vec![slab, sphere]),
+        ];
+        for (n, bc, obstacles) in cases {
+            let dims = GridDims::new(n[0], n[1], n[2], 1.0 / n[0] as f32);
+            let flags = CellFlags::from_obstacles(dims, &obstacles);
+            let masks = FaceMasks::build(&flags, &bc);
+            let fine = Level::fine(&flags, &masks, &bc);
+            assert!(fine.pair_is_pointwise());
+            let mut h = Hierarchy::new(&fine);
+            let next = &mut h.levels[0];
+            let b: Vec<f32> = (0..fine.cells())
+                .map(|i| ((i * 7919) % 1009) as f32 / 500.0 - 1.0)
+                .collect();
+            let mut x1 = vec![0.0f32; fine.cells()];
+            fine.sweep(&mut x1, &b, 0, 1.0, true);
+            fine.sweep(&mut x1, &b, 1, 1.0, false);
+            let mut bc1 = vec![0.0f32; next.level.cells()];
+            residual_restrict(&next.axes, &fine, &x1, &b, &next.level, &mut next.xr, &mut bc1);
+            // The whole V-cycle, the fine level's smoothing separate (as on the coarse levels).
+            let mut z1 = vec![0.0f32; fine.cells()];
+            let dot1 = vcycle(&fine, &b, &mut z1, &mut h.levels, 1, true);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for threads in [1, 2, 3] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let mut x2 = vec![f32::NAN; fine.cells()];
+                let next = &mut h.levels[0];
+                let mut bc2 = vec![f32::NAN; next.level.cells()];
+                pool.install(|| {
+                    presmooth_restrict(&next.axes, &fine, &mut x2, &b, &next.level, &mut next.xr, &mut bc2)
+                });
+                assert!(bits(&x1) == bits(&x2), "{n:?} {threads} threads: smoothed x differs");
+                assert!(
+                    bits(&bc1) == bits(&bc2),
+                    "{n:?} {threads} threads: coarse residual differs"
+                );
+                let (mut z2, mut q) = (vec![f32::NAN; fine.cells()], vec![f32::NAN; fine.cells()]);
+                let dot2 = pool.install(|| h.precondition(&fine, &b, &mut z2, &mut q));
+                assert!(bits(&z1) == bits(&z2), "{n:?} {threads} threads: V-cycle differs");
+                assert_eq!(dot1.to_bits(), dot2.to_bits(), "{n:?} {threads} threads: z·r differs");
+            }
+        }
     }
 }

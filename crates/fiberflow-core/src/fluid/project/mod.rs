@@ -336,8 +336,8 @@ pub fn project_with(
             }
             PressureSolver::Mgpcg => {
                 let v = CgVectors { r, d, q, z };
-                pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, _| {
-                    mg.precondition(fine, r, z)
+                pcg::solve(fine, null, x, v, true_residual, rr0, bnorm, tol, cap, |r, z, q| {
+                    mg.precondition(fine, r, z, q)
                 })
             }
             PressureSolver::Relaxation => relaxation::solve(

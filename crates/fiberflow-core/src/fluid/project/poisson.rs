@@ -246,14 +246,22 @@ impl Level {
             .map(|o| o.map_or(&self.zeros[..], |b| &x[b..b + n0]))
     }
 
-    /// Calls `f(i, m, (A x)_i)` for every cell of row `(j, k)`.
+    /// Calls `f(i, m, (A x)_i)` for every cell of row `(j, k)`, given the row of `x` and its four
+    /// neighbour rows `(j−1, j+1, k−1, k+1)` (zeros off a non-periodic side).
     #[inline(always)]
-    fn for_row_ax(&self, x: &[f32], j: usize, k: usize, edges_only: bool, mut f: impl FnMut(usize, u8, f32)) {
+    fn for_row_ax_rows(
+        &self,
+        row: &[f32],
+        nbrs: [&[f32]; 4],
+        j: usize,
+        k: usize,
+        edges_only: bool,
+        mut f: impl FnMut(usize, u8, f32),
+    ) {
         let n0 = self.n[0];
         let base = n0 * (j + self.n[1] * k);
-        let row = &x[base..base + n0];
         let mrow = &self.mask[base..base + n0];
-        let [ym, yp, zm, zp] = self.row_slices(x, j, k);
+        let [ym, yp, zm, zp] = nbrs;
         let c = self.c;
         let px = self.periodic[0];
         let term = |m: u8, b: u8, xc: f32, v: f32| if m & b != 0 { xc - v } else { 0.0 };
@@ -302,8 +310,25 @@ impl Level {
     #[inline]
     pub(crate) fn row_into(&self, x: &[f32], j: usize, k: usize, b: Option<&[f32]>, out: &mut [f32]) {
         let n0 = self.n[0];
+        let base = n0 * (j + self.n[1] * k);
+        self.row_into_rows(&x[base..base + n0], self.row_slices(x, j, k), j, k, b, out);
+    }
+
+    /// [`Self::row_into`] given the row of `x` and its four neighbour rows (see
+    /// [`Self::for_row_ax_rows`]).
+    #[inline]
+    pub(crate) fn row_into_rows(
+        &self,
+        row: &[f32],
+        nbrs: [&[f32]; 4],
+        j: usize,
+        k: usize,
+        b: Option<&[f32]>,
+        out: &mut [f32],
+    ) {
+        let n0 = self.n[0];
         let full = n0 > 2 && self.full_row[j + self.n[1] * k] != 0;
-        self.for_row_ax(x, j, k, full, |i, m, ax| {
+        self.for_row_ax_rows(row, nbrs, j, k, full, |i, m, ax| {
             out[i] = match b {
                 Some(b) if m != 0 => b[i] - ax,
                 Some(_) => 0.0,
@@ -314,9 +339,7 @@ impl Level {
             return;
         }
         // Interior of a row whose faces are all open: branch-free, vectorizable.
-        let base = n0 * (j + self.n[1] * k);
-        let row = &x[base..base + n0];
-        let [ym, yp, zm, zp] = self.row_slices(x, j, k);
+        let [ym, yp, zm, zp] = nbrs;
         let len = n0 - 2;
         let (l, c, r) = (&row[..len], &row[1..n0 - 1], &row[2..]);
         let (ym, yp, zm, zp) = (&ym[1..n0 - 1], &yp[1..n0 - 1], &zm[1..n0 - 1], &zp[1..n0 - 1]);
@@ -379,6 +402,149 @@ impl Level {
             })
             .collect();
         partial.iter().sum()
+    }
+
+    /// Whether the first two half sweeps from zero (red, then black) are a pointwise function of
+    /// `b` ([`Self::zero_pair_slab`]): true unless an axis is periodic with an odd cell count (only
+    /// there a cell can have a neighbour of its own colour).
+    pub fn pair_is_pointwise(&self) -> bool {
+        (0..3).all(|a| !(self.periodic[a] && self.n[a] % 2 == 1))
+    }
+
+    /// `out = b/D` on every cell of slab `k` (both colours): what a red half sweep from zero writes
+    /// on its cells (`0` where `D = 0`).
+    pub fn scaled_slab(&self, b: &[f32], k: usize, out: &mut [f32]) {
+        let [n0, n1, _] = self.n;
+        let inv_full = self.inv_diag[FACES as usize];
+        for j in 0..n1 {
+            let base = n0 * (j + n1 * k);
+            let (bs, ms) = (&b[base..base + n0], &self.mask[base..base + n0]);
+            let o = &mut out[n0 * j..n0 * (j + 1)];
+            if n0 > 2 && self.full_row[j + n1 * k] != 0 {
+                // One diagonal inside the row: a plain vectorizable product.
+                for (o, &b) in o[1..n0 - 1].iter_mut().zip(&bs[1..n0 - 1]) {
+                    *o = b * inv_full;
+                }
+                for i in [0, n0 - 1] {
+                    o[i] = bs[i] * self.inv_diag[(ms[i] & FACES) as usize];
+                }
+            } else {
+                for ((o, &b), &m) in o.iter_mut().zip(bs).zip(ms) {
+                    *o = b * self.inv_diag[(m & FACES) as usize];
+                }
+            }
+        }
+    }
+
+    /// Slab `k` of `x` after the half sweeps red then black from `x = 0` ([`Self::sweep`] with
+    /// `ω = 1`, the same values bitwise), from `s = b/D` ([`Self::scaled_slab`]) of slabs `k−1`,
+    /// `k`, `k+1` (`None` off a non-periodic side): red cells take `s`, black cells
+    /// `(b + Σ c·s_nbr)/D`. Needs [`Self::pair_is_pointwise`].
+    pub fn zero_pair_slab(
+        &self,
+        b: &[f32],
+        k: usize,
+        s_lo: Option<&[f32]>,
+        s_mid: &[f32],
+        s_hi: Option<&[f32]>,
+        out: &mut [f32],
+    ) {
+        let [n0, n1, _] = self.n;
+        let slab = self.slab();
+        let [cx, cy, cz] = self.c;
+        let px = self.periodic[0];
+        let zeros = &self.zeros[..];
+        fn srow(s: &[f32], n0: usize, j: usize) -> &[f32] {
+            &s[n0 * j..n0 * (j + 1)]
+        }
+        for j in 0..n1 {
+            let base = slab * k + n0 * j;
+            let [ym, yp, _, _] = self.nbr_rows(j, k).map(|o| o.map(|b| (b - slab * k) / n0));
+            let ym = ym.map_or(zeros, |jj| srow(s_mid, n0, jj));
+            let yp = yp.map_or(zeros, |jj| srow(s_mid, n0, jj));
+            let zm = s_lo.map_or(zeros, |s| srow(s, n0, j));
+            let zp = s_hi.map_or(zeros, |s| srow(s, n0, j));
+            let sc = srow(s_mid, n0, j);
+            let (brow, mrow) = (&b[base..base + n0], &self.mask[base..base + n0]);
+            let o = &mut out[n0 * j..n0 * (j + 1)];
+            // Cell i is red when (i + parity) is even.
+            let parity = (j + k) % 2;
+            let black = |i: usize, xl: f32, xr: f32| {
+                let m = mrow[i];
+                let t = |bb: u8, v: f32| if m & bb != 0 { v } else { 0.0 };
+                let s =
+                    cx * (t(1, xl) + t(2, xr)) + cy * (t(4, ym[i]) + t(8, yp[i])) + cz * (t(16, zm[i]) + t(32, zp[i]));
+                (brow[i] + s) * self.inv_diag[(m & FACES) as usize]
+            };
+            let cell = |i: usize| {
+                if (i + parity).is_multiple_of(2) {
+                    sc[i]
+                } else {
+                    let xl = if i > 0 {
+                        sc[i - 1]
+                    } else if px {
+                        sc[n0 - 1]
+                    } else {
+                        0.0
+                    };
+                    let xr = if i + 1 < n0 {
+                        sc[i + 1]
+                    } else if px {
+                        sc[0]
+                    } else {
+                        0.0
+                    };
+                    black(i, xl, xr)
+                }
+            };
+            if n0 > 2 && self.full_row[j + n1 * k] != 0 {
+                // All faces open inside the row: branch-free (a select per cell), vectorizable.
+                // The black formula on every interior cell (equal-length slices: no bounds checks),
+                // then the red cells overwritten with `s`.
+                let inv = self.inv_diag[FACES as usize];
+                let len = n0 - 2;
+                let (l, r, c) = (&sc[..len], &sc[2..], &sc[1..n0 - 1]);
+                let (ym, yp, zm, zp) = (&ym[1..n0 - 1], &yp[1..n0 - 1], &zm[1..n0 - 1], &zp[1..n0 - 1]);
+                let (bb, oo) = (&brow[1..n0 - 1], &mut o[1..n0 - 1]);
+                for i in 0..len {
+                    let s = cx * (l[i] + r[i]) + cy * (ym[i] + yp[i]) + cz * (zm[i] + zp[i]);
+                    oo[i] = (bb[i] + s) * inv;
+                }
+                // Interior index t is cell t + 1: red when (t + 1 + parity) is even.
+                for t in ((1 + parity) % 2..len).step_by(2) {
+                    oo[t] = c[t];
+                }
+                o[0] = cell(0);
+                o[n0 - 1] = cell(n0 - 1);
+            } else {
+                for (i, o) in o.iter_mut().enumerate() {
+                    *o = cell(i);
+                }
+            }
+        }
+    }
+
+    /// The four neighbour rows `(j−1, j+1, k−1, k+1)` of row `(j, k)` when slab `k` is `mid` and
+    /// slabs `k∓1` are `lo`/`hi` (`None` off a non-periodic side: zeros).
+    pub fn rows_around<'a>(
+        &'a self,
+        j: usize,
+        k: usize,
+        lo: Option<&'a [f32]>,
+        mid: &'a [f32],
+        hi: Option<&'a [f32]>,
+    ) -> [&'a [f32]; 4] {
+        let n0 = self.n[0];
+        let slab = self.slab();
+        let zeros = &self.zeros[..];
+        let [ym, yp, _, _] = self.nbr_rows(j, k).map(|o| o.map(|b| b - slab * k));
+        let r = |s: Option<&'a [f32]>, off: usize| s.map_or(zeros, |s| &s[off..off + n0]);
+        [
+            r(ym.map(|_| mid), ym.unwrap_or(0)),
+            r(yp.map(|_| mid), yp.unwrap_or(0)),
+            r(lo, n0 * j),
+            r(hi, n0 * j),
+        ]
     }
 
     /// One red–black Gauss–Seidel/SOR half sweep: updates the cells with `(i+j+k) % 2 == color`.
@@ -477,16 +643,57 @@ impl Level {
     /// # Safety
     /// `ptr` points to `self.cells()` floats; no other thread writes the cells read here.
     unsafe fn sweep_slab(&self, ptr: SharedMut, b: &[f32], k: usize, color: usize, omega: f32) {
-        let (n0, n1) = (self.n[0], self.n[1]);
+        let [n0, n1, n2] = self.n;
+        let slab = n0 * n1;
         let p = ptr.0;
+        let lo = if k > 0 {
+            Some(k - 1)
+        } else if self.periodic[2] {
+            Some(n2 - 1)
+        } else {
+            None
+        };
+        let hi = if k + 1 < n2 {
+            Some(k + 1)
+        } else if self.periodic[2] {
+            Some(0)
+        } else {
+            None
+        };
+        let at = |s: Option<usize>| s.map(|s| p.add(slab * s) as *const f32);
+        self.sweep_slab_at(p.add(slab * k), at(lo), at(hi), b, k, color, omega);
+    }
+
+    /// [`Self::sweep_slab`] of slab `k` held at `own`, its neighbour slabs `k∓1` at `lo`/`hi`
+    /// (`None` off a non-periodic side).
+    ///
+    /// # Safety
+    /// `own` points to a slab of floats, `lo`/`hi` to slabs; no other thread writes what is read.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) unsafe fn sweep_slab_at(
+        &self,
+        own: *mut f32,
+        lo: Option<*const f32>,
+        hi: Option<*const f32>,
+        b: &[f32],
+        k: usize,
+        color: usize,
+        omega: f32,
+    ) {
+        let (n0, n1) = (self.n[0], self.n[1]);
+        let slab = n0 * n1;
         let [cx, cy, cz] = self.c;
         let px = self.periodic[0];
         let zeros = self.zeros.as_ptr();
         let gs = omega == 1.0;
         for j in 0..n1 {
             let base = n0 * (j + n1 * k);
-            let [ym, yp, zm, zp] = self.nbr_rows(j, k).map(|o| o.map_or(zeros, |b| p.add(b) as *const f32));
-            let xrow = p.add(base);
+            let [ym, yp, _, _] = self
+                .nbr_rows(j, k)
+                .map(|o| o.map_or(zeros, |b| own.add(b - slab * k) as *const f32));
+            let zm = lo.map_or(zeros, |s| s.add(n0 * j));
+            let zp = hi.map_or(zeros, |s| s.add(n0 * j));
+            let xrow = own.add(n0 * j);
             let mrow = &self.mask[base..base + n0];
             let brow = &b[base..base + n0];
             let update = |i: usize, xl: f32, xr: f32| {
