@@ -60,6 +60,9 @@ pub struct ViscosityWorkspace {
     /// Faces whose right-hand side has a known boundary part `α·R_f`: `R_f` is
     /// `Σ u[known] + ghost`, the known faces' values read at solve time (inflow speeds may change).
     rhs: [Vec<BoundaryRhs>; 3],
+    /// Per row along x: where its entries of `rhs` start (`rows + 1` prefix offsets; `rhs` is in
+    /// face order).
+    rhs_rows: [Vec<u32>; 3],
     /// The boundaries the tables were built for (rebuilt when they change).
     bc: Option<DomainBoundaries>,
 }
@@ -91,6 +94,7 @@ impl ViscosityWorkspace {
                 .iter()
                 .map(|r| r.capacity() * std::mem::size_of::<BoundaryRhs>())
                 .sum::<usize>()
+            + self.rhs_rows.iter().map(|r| 4 * r.capacity()).sum::<usize>()
     }
 }
 
@@ -207,6 +211,15 @@ fn build(ws: &mut ViscosityWorkspace, dims: GridDims, masks: &FaceMasks, bc: &Do
             .chunks_exact(s[0])
             .map(|row| u8::from(s[0] > 2 && row[1..s[0] - 1].iter().all(|&m| m == FULL)))
             .collect();
+        let rows = s[1] * s[2];
+        let mut starts = vec![0u32; rows + 1];
+        for e in &rhs {
+            starts[(e.face & FACE_BITS) as usize / s[0] + 1] += 1;
+        }
+        for r in 0..rows {
+            starts[r + 1] += starts[r];
+        }
+        ws.rhs_rows[a] = starts;
         ws.mask[a] = mask;
         ws.diag[a] = diag;
         ws.rhs[a] = rhs;
@@ -549,7 +562,7 @@ pub fn diffuse(
         let sys = System::new(dims, periodic, a, ws, alpha);
         let x = &mut vel.c[a];
         let (r, d, q) = (&mut scratch.tmp1.c[a], &mut scratch.tmp2.c[a], &mut scratch.src.c[a]);
-        assemble_rhs(&sys, &ws.rhs[a], x, q);
+        assemble_rhs(&sys, &ws.rhs[a], &ws.rhs_rows[a], x, q);
         total += if sys.weak() {
             jacobi_solve(&sys, params, q, x, r)?
         } else {
@@ -562,24 +575,29 @@ pub fn diffuse(
     Ok(total)
 }
 
-/// `q = b = u* + α R` on unknown faces (0 elsewhere), `u*` = `x`.
-fn assemble_rhs(sys: &System, boundary: &[BoundaryRhs], x: &[f32], q: &mut [f32]) {
+/// `q = b = u* + α R` on unknown faces (0 elsewhere), `u*` = `x`: row by row, each row's
+/// boundary entries (`starts`, see [`ViscosityWorkspace`]) added right after its copy.
+fn assemble_rhs(sys: &System, boundary: &[BoundaryRhs], starts: &[u32], x: &[f32], q: &mut [f32]) {
     let (s, len, a) = (sys.s, sys.len, sys.a);
-    q.par_iter_mut()
-        .zip(x.par_iter())
-        .zip(sys.mask.par_iter())
-        .for_each(|((q, &x), &m)| *q = if m & UNKNOWN != 0 { x } else { 0.0 });
-    for e in boundary {
-        let f = (e.face & FACE_BITS) as usize;
-        let idx = [f % s[0], (f / s[0]) % s[1], f / (s[0] * s[1])];
-        let mut add = e.ghost;
-        for (bit, dir) in [(KNOWN_LO, 2 * a), (KNOWN_HI, 2 * a + 1)] {
-            if e.face & bit != 0 {
-                add += x[(f as isize + nbr_offset(s, len, idx, dir)) as usize];
-            }
+    q.par_chunks_mut(s[0]).enumerate().for_each(|(row, qrow)| {
+        let base = row * s[0];
+        let (xrow, mrow) = (&x[base..base + s[0]], &sys.mask[base..base + s[0]]);
+        for ((q, &x), &m) in qrow.iter_mut().zip(xrow).zip(mrow) {
+            *q = if m & UNKNOWN != 0 { x } else { 0.0 };
         }
-        q[f] += sys.alpha * add;
-    }
+        let (j, k) = (row % s[1], row / s[1]);
+        for e in &boundary[starts[row] as usize..starts[row + 1] as usize] {
+            let f = (e.face & FACE_BITS) as usize;
+            let idx = [f - base, j, k];
+            let mut add = e.ghost;
+            for (bit, dir) in [(KNOWN_LO, 2 * a), (KNOWN_HI, 2 * a + 1)] {
+                if e.face & bit != 0 {
+                    add += x[(f as isize + nbr_offset(s, len, idx, dir)) as usize];
+                }
+            }
+            qrow[f - base] += sys.alpha * add;
+        }
+    });
 }
 
 fn diverged() -> SimError {
