@@ -39,6 +39,9 @@ fn closed_box_solve(n: usize, smooth: bool) -> SolveStats {
         solver: PressureSolver::Mgpcg,
         tolerance: 1e-6,
         max_iterations: 200,
+        // Iterations to 1e-6 itself, not to the f32 round-off floor a time step stops at (which
+        // here lies at 2.4e-6 to 2.7e-6).
+        stop_at_round_off: false,
         ..Default::default()
     };
     let stats = project(&mut vel, &mut p, &flags, &masks, &bc, 1000.0, 0.01, &params, &mut ws).unwrap();

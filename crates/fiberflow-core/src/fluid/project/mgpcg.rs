@@ -13,8 +13,8 @@
 //! - restriction `R = Pᵀ` exactly (built by transposing the 1-D tables), which with the volume
 //!   weighting of the coarse operator makes the V-cycle a symmetric linear map;
 //! - smoothing: red–black Gauss–Seidel, `ν` sweeps red→black before the coarse correction and
-//!   `ν` sweeps black→red after (the adjoint order), starting from zero; the coarsest level gets a
-//!   fixed number of forward then backward sweeps.
+//!   `ν` sweeps black→red after (the adjoint order), starting from zero (`ν` = 2 on the fine
+//!   level, 3 below it); the coarsest level gets a fixed number of forward then backward sweeps.
 //!
 //! So the V-cycle is SPD (semi-definite with a null space handled by the caller) and CG may use
 //! it as a preconditioner; the iteration count stays nearly constant as the grid is refined.
@@ -22,10 +22,18 @@
 use super::poisson::{bit, dot, Level, FLUID};
 use rayon::prelude::*;
 
-/// Gauss–Seidel sweeps before (and after) each coarse correction. Two sweeps cut the iteration
-/// count by about a third but cost about half more per iteration: the total is the same within
-/// noise (measured on the plume bench at 32³/64³), so one keeps iterations cheap.
-pub(crate) const SMOOTHING_SWEEPS: usize = 1;
+/// Gauss–Seidel sweeps (red–black pairs) before and after each coarse correction on the levels
+/// below the fine one, where they are cheap (an eighth of the fine work and less).
+pub(crate) const SMOOTHING_SWEEPS: usize = 3;
+
+/// The same on the fine level, where the smoothing runs as one pipelined pass over the slabs
+/// ([`fine_smoothing`]): each slab takes all its sweeps while in the cache.
+///
+/// Measured on the 64³ plume (residual after CG iterations 1, 2, 3; the step stops at the f32
+/// floor, 4.8e-3): coarse/fine pairs 1/1 give 0.46, 3.1e-2, 8.3e-3 (4 iterations); 3/2 give 0.14,
+/// 5.6e-3, 3.9e-4 (2.16 iterations on average over a run); 3/3 and 4/3 take 2 but cost more per
+/// iteration. 3/2 cut the pressure stage from ~15 to ~12.5 ms.
+pub(crate) const FINE_SMOOTHING_SWEEPS: usize = 2;
 
 /// 1-D prolongation weights from a coarse axis onto a fine axis and their transpose.
 #[derive(Debug, Clone)]
@@ -105,8 +113,10 @@ struct Coarse {
 #[derive(Debug, Clone)]
 pub(crate) struct Hierarchy {
     levels: Vec<Coarse>,
-    /// Sweeps before and after each coarse correction (ν).
+    /// Sweeps before and after each coarse correction (ν) below the fine level.
     nu: usize,
+    /// ν on the fine level.
+    nu_fine: usize,
 }
 
 impl Hierarchy {
@@ -125,6 +135,7 @@ impl Hierarchy {
         Self {
             levels,
             nu: SMOOTHING_SWEEPS,
+            nu_fine: FINE_SMOOTHING_SWEEPS,
         }
     }
 
@@ -139,18 +150,110 @@ impl Hierarchy {
     /// (the fine level's size) lets the fine level's smoothing run fused, out of place
     /// ([`presmooth_restrict`], [`postsmooth_dot`]).
     pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32], scratch: &mut [f32]) -> f64 {
-        let Some((next, tail)) = self.levels.split_first_mut() else {
-            return vcycle(fine, r, z, &mut self.levels, self.nu, true);
-        };
-        if self.nu != 1 || !fine.pair_is_pointwise() {
-            return vcycle(fine, r, z, &mut self.levels, self.nu, true);
-        }
-        let x = &mut scratch[..fine.cells()];
-        presmooth_restrict(&next.axes, fine, x, r, &next.level, &mut next.xr, &mut next.b);
-        let cells = next.level.cells();
-        let cx = &mut next.xr[..cells];
-        vcycle(&next.level, &next.b, cx, tail, self.nu, false);
-        postsmooth_dot(&next.axes, fine, x, cx, &next.level, r, z)
+        let cells = fine.cells();
+        vcycle_piped(
+            fine,
+            r,
+            z,
+            &mut scratch[..cells],
+            &mut self.levels,
+            self.nu_fine,
+            self.nu,
+            true,
+        )
+    }
+}
+
+/// The V-cycle of [`vcycle`] with each level's smoothing pipelined ([`fine_smoothing`]), out of
+/// place: pre-smoothing into `scratch`, post-smoothing from it into `x` (a coarse level uses the
+/// two halves of its `xr`). `nu` pairs on this level, `nu_below` on the levels below. Levels with
+/// an odd periodic axis, and the coarsest, take [`vcycle`]. Bitwise the same values.
+#[allow(clippy::too_many_arguments)]
+fn vcycle_piped(
+    level: &Level,
+    b: &[f32],
+    x: &mut [f32],
+    scratch: &mut [f32],
+    rest: &mut [Coarse],
+    nu: usize,
+    nu_below: usize,
+    want_dot: bool,
+) -> f64 {
+    if rest.is_empty() || !level.pair_is_pointwise() {
+        return vcycle_nu(level, b, x, rest, nu, nu_below, want_dot);
+    }
+    let (next, tail) = rest.split_first_mut().expect("a coarser level");
+    let pre: Vec<usize> = (0..nu).flat_map(|_| [0, 1]).collect();
+    let post: Vec<usize> = (0..nu).flat_map(|_| [1, 0]).collect();
+    let cells = next.level.cells();
+    let (axes, coarse) = (&next.axes, &next.level);
+    let restrict = Last::Restrict {
+        axes,
+        coarse,
+        planes: &mut next.xr[..],
+    };
+    fine_smoothing(level, b, scratch, First::Zero, &pre, restrict);
+    combine_planes(axes, coarse, &next.xr, &mut next.b);
+    let (cx, cscratch) = next.xr.split_at_mut(cells);
+    vcycle_piped(
+        coarse,
+        &next.b,
+        cx,
+        &mut cscratch[..cells],
+        tail,
+        nu_below,
+        nu_below,
+        false,
+    );
+    let prolong = First::Prolong {
+        axes,
+        coarse,
+        x: scratch,
+        xc: cx,
+    };
+    fine_smoothing(
+        level,
+        b,
+        x,
+        prolong,
+        &post,
+        if want_dot { Last::Dot } else { Last::Nothing },
+    )
+}
+
+/// [`vcycle`] with `nu` pairs on this level and `nu_below` below it.
+fn vcycle_nu(
+    level: &Level,
+    b: &[f32],
+    x: &mut [f32],
+    rest: &mut [Coarse],
+    nu: usize,
+    nu_below: usize,
+    want_dot: bool,
+) -> f64 {
+    if nu == nu_below || rest.is_empty() {
+        return vcycle(level, b, x, rest, nu, want_dot);
+    }
+    let (next, tail) = rest.split_first_mut().expect("a coarser level");
+    level.sweep(x, b, 0, 1.0, true);
+    level.sweep(x, b, 1, 1.0, false);
+    for _ in 1..nu {
+        level.sweep_pair(x, b, true, 1.0);
+    }
+    residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
+    let cells = next.level.cells();
+    let cx = &mut next.xr[..cells];
+    vcycle(&next.level, &next.b, cx, tail, nu_below, false);
+    prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
+    for _ in 1..nu {
+        level.sweep_pair(x, b, false, 1.0);
+    }
+    level.sweep(x, b, 1, 1.0, false);
+    if want_dot {
+        level.sweep_dot(x, b, 0)
+    } else {
+        level.sweep(x, b, 0, 1.0, false);
+        f64::NAN
     }
 }
 
@@ -417,6 +520,167 @@ fn presmooth_restrict(
     combine_planes(axes, coarse, planes, bc);
 }
 
+/// How [`fine_smoothing`] starts each slab.
+enum First<'a> {
+    /// From `x = 0`.
+    Zero,
+    /// From `x + P xc` (the coarse correction added to the pre-smoothed `x`).
+    Prolong {
+        axes: &'a [Axis; 3],
+        coarse: &'a Level,
+        x: &'a [f32],
+        xc: &'a [f32],
+    },
+}
+
+/// What [`fine_smoothing`] ends each slab with.
+enum Last<'a> {
+    /// The residual `b − A x`, restricted into the per-fine-slab planes of [`residual_restrict`]
+    /// (combined along z afterwards by [`combine_planes`]).
+    Restrict {
+        axes: &'a [Axis; 3],
+        coarse: &'a Level,
+        planes: &'a mut [f32],
+    },
+    /// `x·b`, returned.
+    Dot,
+    /// Nothing more.
+    Nothing,
+}
+
+/// Fine-level smoothing as one pipelined pass over the slabs, out of place into `out`: each slab
+/// is started ([`First`]), takes the half sweeps of `colours` in order (Gauss–Seidel, ω = 1), then
+/// [`Last`] — the same values bitwise as full passes one after the other. Each task walks its range
+/// of slabs with stage `s` one slab behind stage `s − 1`, so a slab's stages run while it and its
+/// neighbours are in the cache, and every stage reads its neighbours in the state a full pass
+/// would leave them in. The slabs a task's stages need beyond its range (one more per remaining
+/// stage) are computed into private buffers, from read-only inputs, so no task reads what
+/// another writes. Returns `x·b` with [`Last::Dot`] (per-slab sums in slab order), else NaN.
+/// Needs [`Level::pair_is_pointwise`] (every neighbour of a cell is of the other colour).
+fn fine_smoothing(
+    fine: &Level,
+    b: &[f32],
+    out: &mut [f32],
+    first: First<'_>,
+    colours: &[usize],
+    last: Last<'_>,
+) -> f64 {
+    let [n0, n1, n2] = fine.n;
+    let slab = n0 * n1;
+    let m = colours.len();
+    let (restrict, plane, c0) = match &last {
+        Last::Restrict { axes, coarse, .. } => (Some((*axes, *coarse)), coarse.n[0] * coarse.n[1], coarse.n[0]),
+        Last::Dot | Last::Nothing => (None, 0, 0),
+    };
+    let want_dot = matches!(last, Last::Dot);
+    // Stage s covers virtual slabs [k0 − (h − s), k1 + (h − s)); the last stage exactly [k0, k1).
+    let stages = m + 1 + usize::from(restrict.is_some());
+    let h = (stages - 1) as isize;
+    let tasks = if fine.min_slabs() == usize::MAX {
+        1
+    } else {
+        rayon::current_num_threads().clamp(1, n2)
+    };
+    let per = n2.div_ceil(tasks);
+    let periodic_z = fine.periodic[2];
+    let real = |v: isize| -> Option<usize> {
+        if (0..n2 as isize).contains(&v) {
+            Some(v as usize)
+        } else if periodic_z {
+            Some(v.rem_euclid(n2 as isize) as usize)
+        } else {
+            None
+        }
+    };
+    let tmp_len = match &first {
+        First::Prolong { coarse, .. } => coarse.n[0],
+        First::Zero => 0,
+    };
+    let planes = match last {
+        Last::Restrict { planes, .. } => Some(Out(planes.as_mut_ptr())),
+        Last::Dot | Last::Nothing => None,
+    };
+    let dots: Vec<Vec<f64>> = out
+        .par_chunks_mut(per * slab)
+        .enumerate()
+        .map(|(t, os)| {
+            let k0 = (t * per) as isize;
+            let k1 = k0 + (os.len() / slab) as isize;
+            let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+            let halo = 2 * h as usize * slab;
+            scratch.resize(halo + slab + n0 + tmp_len, 0.0);
+            let own = Out(os.as_mut_ptr());
+            let priv_ptr = Out(scratch.as_mut_ptr());
+            // Where virtual slab v lives: own slabs, else h private slabs below and h above.
+            let at = |v: isize| -> *mut f32 {
+                let o = if (k0..k1).contains(&v) {
+                    return unsafe { own.0.add((v - k0) as usize * slab) };
+                } else if v < k0 {
+                    debug_assert!(v >= k0 - h);
+                    (v - (k0 - h)) as usize
+                } else {
+                    debug_assert!(v < k1 + h);
+                    (h + v - k1) as usize
+                };
+                unsafe { priv_ptr.0.add(o * slab) }
+            };
+            // SAFETY (all raw accesses below): `at` gives this task's own slabs of `out` or its
+            // private buffers, disjoint from each other and from what other tasks touch; `planes`
+            // is written only at this task's own fine slabs.
+            let (res, rest) =
+                unsafe { std::slice::from_raw_parts_mut(priv_ptr.0.add(halo), slab + n0 + tmp_len) }.split_at_mut(slab);
+            let (row_tmp, tmp) = rest.split_at_mut(n0);
+            let mut dots = Vec::with_capacity((k1 - k0) as usize);
+            for step in (k0 - h)..(k1 + h) {
+                for s in 0..stages {
+                    let v = step - s as isize;
+                    let reach = if s + 1 == stages { 0 } else { h - s as isize };
+                    if v < k0 - reach || v >= k1 + reach {
+                        continue;
+                    }
+                    let Some(k) = real(v) else { continue };
+                    let nb = |w: isize| real(w).map(|_| at(w) as *const f32);
+                    if s == 0 {
+                        let dst = unsafe { std::slice::from_raw_parts_mut(at(v), slab) };
+                        match &first {
+                            First::Zero => dst.fill(0.0),
+                            First::Prolong { axes, coarse, x, xc } => {
+                                dst.copy_from_slice(&x[slab * k..slab * (k + 1)]);
+                                prolong_slab(axes, fine, xc, coarse, k, tmp, dst);
+                            }
+                        }
+                    } else if s <= m {
+                        unsafe { fine.sweep_slab_at(at(v), nb(v - 1), nb(v + 1), b, k, colours[s - 1], 1.0) };
+                        if s == m && want_dot {
+                            let xs = unsafe { std::slice::from_raw_parts(at(v) as *const f32, slab) };
+                            dots.push(super::poisson::dot_lanes(xs, &b[slab * k..slab * (k + 1)]));
+                        }
+                    } else if let (Some((axes, coarse)), Some(planes)) = (restrict, planes) {
+                        let sl = |w: Option<*const f32>| w.map(|p| unsafe { std::slice::from_raw_parts(p, slab) });
+                        let (lo, hi) = (sl(nb(v - 1)), sl(nb(v + 1)));
+                        let mid = unsafe { std::slice::from_raw_parts(at(v) as *const f32, slab) };
+                        for (j, row) in res.chunks_exact_mut(n0).enumerate() {
+                            let base = slab * k + n0 * j;
+                            let nbrs = fine.rows_around(j, k, lo, mid, hi);
+                            fine.row_into_rows(&mid[n0 * j..n0 * (j + 1)], nbrs, j, k, Some(&b[base..base + n0]), row);
+                        }
+                        let pl = unsafe { std::slice::from_raw_parts_mut(planes.0.add(k * plane), plane) };
+                        restrict_slab(axes, n0, res, c0, row_tmp, pl);
+                        let _ = coarse;
+                    }
+                }
+            }
+            SCRATCH.with(|s| *s.borrow_mut() = scratch);
+            dots
+        })
+        .collect();
+    if want_dot {
+        dots.iter().flatten().sum()
+    } else {
+        f64::NAN
+    }
+}
+
 /// Slab `slab` (`n0` wide) restricted into the coarse plane `out` (`c0` wide): per coarse row,
 /// first in y (the fine rows weighted into `tmp`, a contiguous vectorizable loop), then in x (the
 /// table-driven gather, once per coarse row rather than once per fine row).
@@ -522,105 +786,12 @@ fn prolong_slab(
     }
 }
 
-/// Raw slab pointers of one task of [`postsmooth_dot`] (each task writes only its own slabs and
+/// Raw slab pointers of one task of [`fine_smoothing`] (each task writes only its own slabs and
 /// private buffers).
 #[derive(Clone, Copy)]
 struct Out(*mut f32);
 unsafe impl Send for Out {}
 unsafe impl Sync for Out {}
-
-/// The coarse correction and the post-smoothing (black then red half sweep, ν = 1) in one pass,
-/// the same values bitwise as [`prolong_add`] then the two sweeps, returning `out·b` after them:
-/// `out = x + P xc` is pointwise, so each task walks its slabs computing slab `k+2` of `out`, the
-/// black half sweep of slab `k+1` and the red one of slab `k`. The two slabs on each side of its
-/// range are computed into private buffers from the unchanged `x` (the values the neighbouring
-/// task computes), so no task reads what another writes.
-#[allow(clippy::too_many_arguments)]
-fn postsmooth_dot(
-    axes: &[Axis; 3],
-    fine: &Level,
-    x: &[f32],
-    xc: &[f32],
-    coarse: &Level,
-    b: &[f32],
-    out: &mut [f32],
-) -> f64 {
-    let [n0, n1, n2] = fine.n;
-    let slab = n0 * n1;
-    let c0 = coarse.n[0];
-    let tasks = if fine.min_slabs() == usize::MAX {
-        1
-    } else {
-        rayon::current_num_threads().clamp(1, n2)
-    };
-    let per = n2.div_ceil(tasks);
-    let periodic_z = fine.periodic[2];
-    let real = |v: isize| -> Option<usize> {
-        if (0..n2 as isize).contains(&v) {
-            Some(v as usize)
-        } else if periodic_z {
-            Some(v.rem_euclid(n2 as isize) as usize)
-        } else {
-            None
-        }
-    };
-    let dots: Vec<Vec<f64>> = out
-        .par_chunks_mut(per * slab)
-        .enumerate()
-        .map(|(t, os)| {
-            let k0 = (t * per) as isize;
-            let k1 = k0 + (os.len() / slab) as isize;
-            let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
-            scratch.resize(4 * slab + c0, 0.0);
-            let own = Out(os.as_mut_ptr());
-            let priv_ptr = Out(scratch.as_mut_ptr());
-            // Where virtual slab v lives: own slabs, or private buffers k0−2, k0−1, k1, k1+1.
-            let at = |v: isize| -> *mut f32 {
-                let o = if (k0..k1).contains(&v) {
-                    return unsafe { own.0.add((v - k0) as usize * slab) };
-                } else if v == k0 - 2 {
-                    0
-                } else if v == k0 - 1 {
-                    1
-                } else if v == k1 {
-                    2
-                } else {
-                    debug_assert_eq!(v, k1 + 1);
-                    3
-                };
-                unsafe { priv_ptr.0.add(o * slab) }
-            };
-            let tmp = unsafe { std::slice::from_raw_parts_mut(priv_ptr.0.add(4 * slab), c0) };
-            let mut dots = Vec::with_capacity((k1 - k0) as usize);
-            for step in (k0 - 2)..(k1 + 2) {
-                // Slab `step` of x + P xc.
-                if let Some(k) = real(step) {
-                    let dst = unsafe { std::slice::from_raw_parts_mut(at(step), slab) };
-                    dst.copy_from_slice(&x[slab * k..slab * (k + 1)]);
-                    prolong_slab(axes, fine, xc, coarse, k, tmp, dst);
-                }
-                // The half sweeps: black of `step − 1` (slabs k0−1..=k1), red of `step − 2`.
-                for (v, color, lo_bound, hi_bound) in [(step - 1, 1, k0 - 1, k1), (step - 2, 0, k0, k1 - 1)] {
-                    if v < lo_bound || v > hi_bound {
-                        continue;
-                    }
-                    let Some(k) = real(v) else { continue };
-                    let nb = |w: isize| real(w).map(|_| at(w) as *const f32);
-                    // SAFETY: slab v and its neighbours are this task's own slabs or private
-                    // buffers (see `at`), all fully written above before they are read here.
-                    unsafe { fine.sweep_slab_at(at(v), nb(v - 1), nb(v + 1), b, k, color, 1.0) };
-                    if color == 0 {
-                        let xs = unsafe { std::slice::from_raw_parts(at(v) as *const f32, slab) };
-                        dots.push(super::poisson::dot_lanes(xs, &b[slab * k..slab * (k + 1)]));
-                    }
-                }
-            }
-            SCRATCH.with(|s| *s.borrow_mut() = scratch);
-            dots
-        })
-        .collect();
-    dots.iter().flatten().sum()
-}
 
 #[cfg(test)]
 mod timing {
@@ -648,6 +819,34 @@ mod timing {
         }
         let cpu = (cpu_ns() - c0) as f64 / 21.0 / 1e6 / rayon::current_num_threads() as f64;
         format!("wall {b:.2} cpu/threads {cpu:.2}")
+    }
+
+    /// Mean ms of one V-cycle on a 64³ closed box from caches cold as in a time step (`N` sets
+    /// the size): `cargo test --release -p fiberflow-core --lib vcycle_timings -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn vcycle_timings() {
+        rayon::scope(|_| {
+            let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
+            let dims = GridDims::new(n, n, n, 1.0);
+            let flags = CellFlags::all_fluid(dims);
+            let bc = DomainBoundaries::closed();
+            let masks = FaceMasks::build(&flags, &bc);
+            let fine = Level::fine(&flags, &masks, &bc);
+            let mut h = Hierarchy::new(&fine);
+            let c = dims.cells();
+            let b: Vec<f32> = (0..c).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
+            let (mut z, mut q) = (vec![0.0f32; c], vec![0.0f32; c]);
+            let mut junk = vec![1.0f32; 8 << 20];
+            let mut el = 0.0;
+            for _ in 0..300 {
+                junk.par_iter_mut().for_each(|v| *v *= 1.0000001);
+                let t = Instant::now();
+                h.precondition(&fine, &b, &mut z, &mut q);
+                el += t.elapsed().as_secs_f64();
+            }
+            println!("vcycle {n}^3: {:.3} ms", el * 1e3 / 300.0);
+        });
     }
 
     /// Mean ms of the fine level's pre-smoothing + restriction, fused (default) or separate
@@ -804,9 +1003,6 @@ mod tests {
             fine.sweep(&mut x1, &b, 1, 1.0, false);
             let mut bc1 = vec![0.0f32; next.level.cells()];
             residual_restrict(&next.axes, &fine, &x1, &b, &next.level, &mut next.xr, &mut bc1);
-            // The whole V-cycle, the fine level's smoothing separate (as on the coarse levels).
-            let mut z1 = vec![0.0f32; fine.cells()];
-            let dot1 = vcycle(&fine, &b, &mut z1, &mut h.levels, 1, true);
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             for threads in [1, 2, 3] {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -821,10 +1017,34 @@ mod tests {
                     bits(&bc1) == bits(&bc2),
                     "{n:?} {threads} threads: coarse residual differs"
                 );
-                let (mut z2, mut q) = (vec![f32::NAN; fine.cells()], vec![f32::NAN; fine.cells()]);
-                let dot2 = pool.install(|| h.precondition(&fine, &b, &mut z2, &mut q));
-                assert!(bits(&z1) == bits(&z2), "{n:?} {threads} threads: V-cycle differs");
-                assert_eq!(dot1.to_bits(), dot2.to_bits(), "{n:?} {threads} threads: z·r differs");
+                for nu in [1, 2, 3] {
+                    // The V-cycle with ν pairs on the fine level, in full passes one after the other.
+                    let mut z1 = vec![0.0f32; fine.cells()];
+                    for _ in 0..nu {
+                        fine.sweep(&mut z1, &b, 0, 1.0, false);
+                        fine.sweep(&mut z1, &b, 1, 1.0, false);
+                    }
+                    let (next, tail) = h.levels.split_first_mut().unwrap();
+                    let cells = next.level.cells();
+                    residual_restrict(&next.axes, &fine, &z1, &b, &next.level, &mut next.xr, &mut next.b);
+                    let cx = &mut next.xr[..cells];
+                    vcycle(&next.level, &next.b, cx, tail, SMOOTHING_SWEEPS, false);
+                    prolong_add(&next.axes, &fine, cx, &next.level, &mut next.rows, &mut z1);
+                    for _ in 0..nu {
+                        fine.sweep(&mut z1, &b, 1, 1.0, false);
+                        fine.sweep(&mut z1, &b, 0, 1.0, false);
+                    }
+                    let dot1 = super::super::poisson::dot(&z1, &b);
+                    h.nu_fine = nu;
+                    let (mut z2, mut q) = (vec![f32::NAN; fine.cells()], vec![f32::NAN; fine.cells()]);
+                    let dot2 = pool.install(|| h.precondition(&fine, &b, &mut z2, &mut q));
+                    assert!(
+                        bits(&z1) == bits(&z2),
+                        "{n:?} ν {nu}, {threads} threads: V-cycle differs"
+                    );
+                    let rel = (dot1 - dot2).abs() / dot1.abs();
+                    assert!(rel <= 1e-12, "{n:?} ν {nu}, {threads} threads: z·r {dot1} vs {dot2}");
+                }
             }
         }
     }
