@@ -522,7 +522,7 @@ fn presmooth_restrict(
 
 /// How [`fine_smoothing`] starts each slab.
 enum First<'a> {
-    /// From `x = 0`.
+    /// From `x = 0` (the first half sweep, red from zero, taken pointwise in this stage).
     Zero,
     /// From `x + P xc` (the coarse correction added to the pre-smoothed `x`).
     Prolong {
@@ -567,6 +567,9 @@ fn fine_smoothing(
 ) -> f64 {
     let [n0, n1, n2] = fine.n;
     let slab = n0 * n1;
+    // From zero, a first red half sweep is pointwise: stage 0 takes it.
+    let zero_red = matches!(first, First::Zero) && colours.first() == Some(&0);
+    let colours = if zero_red { &colours[1..] } else { colours };
     let m = colours.len();
     let (restrict, plane, c0) = match &last {
         Last::Restrict { axes, coarse, .. } => (Some((*axes, *coarse)), coarse.n[0] * coarse.n[1], coarse.n[0]),
@@ -643,10 +646,11 @@ fn fine_smoothing(
                     if s == 0 {
                         let dst = unsafe { std::slice::from_raw_parts_mut(at(v), slab) };
                         match &first {
+                            First::Zero if zero_red => fine.zero_start_slab(b, k, 0, 1.0, dst),
                             First::Zero => dst.fill(0.0),
                             First::Prolong { axes, coarse, x, xc } => {
-                                dst.copy_from_slice(&x[slab * k..slab * (k + 1)]);
-                                prolong_slab(axes, fine, xc, coarse, k, tmp, dst);
+                                let from = &x[slab * k..slab * (k + 1)];
+                                prolong_slab(axes, fine, xc, coarse, k, tmp, Some(from), dst);
                             }
                         }
                     } else if s <= m {
@@ -742,11 +746,13 @@ fn prolong_add(axes: &[Axis; 3], fine: &Level, xc: &[f32], coarse: &Level, rows:
         .zip(rows.par_chunks_mut(c0))
         .with_min_len(coarse.min_slabs())
         .enumerate()
-        .for_each(|(k, (out, tmp))| prolong_slab(axes, fine, xc, coarse, k, tmp, out));
+        .for_each(|(k, (out, tmp))| prolong_slab(axes, fine, xc, coarse, k, tmp, None, out));
 }
 
-/// Slab `k` of [`prolong_add`]: `out += (P xc)` on its fluid cells, `tmp` a coarse-x row.
+/// Slab `k` of [`prolong_add`]: `out += (P xc)` on its fluid cells (`out = from + P xc` with
+/// `from`, slab `k` of another field), `tmp` a coarse-x row.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn prolong_slab(
     axes: &[Axis; 3],
     fine: &Level,
@@ -754,6 +760,7 @@ fn prolong_slab(
     coarse: &Level,
     k: usize,
     tmp: &mut [f32],
+    from: Option<&[f32]>,
     out: &mut [f32],
 ) {
     let [n0, n1, _] = fine.n;
@@ -777,6 +784,9 @@ fn prolong_slab(
         let base = n0 * (j + n1 * k);
         let m = &fine.mask[base..base + n0];
         let o = &mut out[n0 * j..n0 * (j + 1)];
+        if let Some(from) = from {
+            o.copy_from_slice(&from[n0 * j..n0 * (j + 1)]);
+        }
         for ((o, px), &m) in o.iter_mut().zip(&axes[0].p).zip(m) {
             let v = px[0].1 * tmp[px[0].0 as usize] + px[1].1 * tmp[px[1].0 as usize];
             if m & FLUID != 0 {

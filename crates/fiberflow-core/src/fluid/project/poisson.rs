@@ -404,6 +404,40 @@ impl Level {
         partial.iter().sum()
     }
 
+    /// Slab `k` (`o`) of the half sweep of `color` from `x = 0`: `ω b/D` on the colour's cells, 0
+    /// on the others (no neighbour reads).
+    pub(crate) fn zero_start_slab(&self, b: &[f32], k: usize, color: usize, omega: f32, o: &mut [f32]) {
+        let [n0, n1, _] = self.n;
+        let inv = &self.inv_diag;
+        for j in 0..n1 {
+            let base = n0 * (j + n1 * k);
+            let (orow, brow) = (&mut o[n0 * j..n0 * (j + 1)], &b[base..base + n0]);
+            let mrow = &self.mask[base..base + n0];
+            // Cell i is of the colour when (i + parity) is even.
+            let parity = (j + k + color) % 2;
+            let cell = |i: usize| {
+                if (i + parity).is_multiple_of(2) {
+                    omega * brow[i] * inv[(mrow[i] & FACES) as usize]
+                } else {
+                    0.0
+                }
+            };
+            if n0 > 2 && self.full_row[j + n1 * k] != 0 {
+                // Interior cells all have the same diagonal: a branch-free loop.
+                let w = omega * inv[FACES as usize];
+                for i in 1..n0 - 1 {
+                    orow[i] = if (i + parity) & 1 == 0 { w * brow[i] } else { 0.0 };
+                }
+                orow[0] = cell(0);
+                orow[n0 - 1] = cell(n0 - 1);
+            } else {
+                for (i, o) in orow.iter_mut().enumerate() {
+                    *o = cell(i);
+                }
+            }
+        }
+    }
+
     /// Whether the first two half sweeps from zero (red, then black) are a pointwise function of
     /// `b` ([`Self::zero_pair_slab`]): true unless an axis is periodic with an odd cell count (only
     /// there a cell can have a neighbour of its own colour).
@@ -551,44 +585,14 @@ impl Level {
     /// `zero_other`: the other colour is known to be zero and is overwritten with 0 (used by the
     /// first half sweep of a V-cycle that starts from `x = 0`: no neighbour reads).
     pub fn sweep(&self, x: &mut [f32], b: &[f32], color: usize, omega: f32, zero_start: bool) {
-        let [n0, n1, n2] = self.n;
+        let n2 = self.n[2];
         assert_eq!(x.len(), self.cells());
         assert_eq!(b.len(), self.cells());
         if zero_start {
-            // x = 0 everywhere, then the colour's cells get b/diag (Gauss–Seidel from zero).
-            let inv = &self.inv_diag;
             x.par_chunks_mut(self.slab())
                 .with_min_len(self.min_slabs())
                 .enumerate()
-                .for_each(|(k, o)| {
-                    for j in 0..n1 {
-                        let base = n0 * (j + n1 * k);
-                        let (orow, brow) = (&mut o[n0 * j..n0 * (j + 1)], &b[base..base + n0]);
-                        let mrow = &self.mask[base..base + n0];
-                        // Cell i is of the colour when (i + parity) is even.
-                        let parity = (j + k + color) % 2;
-                        let cell = |i: usize| {
-                            if (i + parity).is_multiple_of(2) {
-                                omega * brow[i] * inv[(mrow[i] & FACES) as usize]
-                            } else {
-                                0.0
-                            }
-                        };
-                        if n0 > 2 && self.full_row[j + n1 * k] != 0 {
-                            // Interior cells all have the same diagonal: a branch-free loop.
-                            let w = omega * inv[FACES as usize];
-                            for i in 1..n0 - 1 {
-                                orow[i] = if (i + parity) & 1 == 0 { w * brow[i] } else { 0.0 };
-                            }
-                            orow[0] = cell(0);
-                            orow[n0 - 1] = cell(n0 - 1);
-                        } else {
-                            for (i, o) in orow.iter_mut().enumerate() {
-                                *o = cell(i);
-                            }
-                        }
-                    }
-                });
+                .for_each(|(k, o)| self.zero_start_slab(b, k, color, omega, o));
             return;
         }
         let ptr = SharedMut(x.as_mut_ptr());
