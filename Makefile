@@ -54,7 +54,7 @@ $(STAMP): $(REQS) $(VIEWER_REQS)
 
 # Build the Rust extension (release) and install the package into the venv in editable mode.
 build-py: setup-py
-	VIRTUAL_ENV=$(VENV_ABS) PATH="$(VENV_ABS)/bin:$$PATH" $(VENV)/bin/maturin develop --release -q
+	VIRTUAL_ENV=$(VENV_ABS) PATH="$(VENV_ABS)/bin:$$PATH" $(VENV)/bin/maturin develop --profile dist -q
 
 bench:
 	cargo bench -p fiberflow-core --bench fluid
