@@ -259,7 +259,7 @@ impl Simulation {
         if half_pressure {
             // The first halves, written straight into the advection's input field.
             timers.time("body_forces", || {
-                fluid::forces::half_step_forcing_into(
+                fluid::forces::half_step_forcing(
                     &fl.vel,
                     &mut workspace.advect.src,
                     &mut fl.force,

@@ -44,40 +44,20 @@ pub fn apply_body_forces(
 /// Second-order pressure splitting (an incremental pressure-correction step, cf. van Kan 1986,
 /// adapted to semi-Lagrangian advection): the last step's pressure impulse `(dt/ρ)∇pⁿ⁻¹` is
 /// applied in two halves `u −= (dt/2ρ)∇pⁿ⁻¹`, each in one pass with half of the body forces
-/// (`u += (dt/2)(g + f)`, [`apply_body_forces`]; `clear` zeroes the accumulator after the
-/// second half): one before the advection (so that the pressure acts at the midpoint of each
-/// trajectory instead of only at its end, which removes the O(dt) energy error of plain Chorin
-/// splitting in vortical flow) and one after it, before the viscosity. The projection then solves for the increment `pⁿ − pⁿ⁻¹`
+/// (`u += (dt/2)(g + f)`, [`apply_body_forces`]): one before the advection (so that the pressure
+/// acts at the midpoint of each trajectory instead of only at its end, which removes the O(dt)
+/// energy error of plain Chorin splitting in vortical flow) and one after it, before the
+/// viscosity ([`half_step_rows`], run by the advection on each row it writes; the caller then
+/// clears the accumulator). The projection then solves for the increment `pⁿ − pⁿ⁻¹`
 /// ([`crate::fluid::project::PressureUnknown::Increment`]). With the body forces split the same
 /// way, a fluid in hydrostatic balance sees `g − ∇p/ρ = 0` before both the advection and the
 /// viscosity and stays exactly at rest. (Solving for a half pressure and doubling it instead lets
 /// a pressure error flip sign every step and never decay, `pⁿ − p = −(pⁿ⁻¹ − p)` at rest.)
+///
+/// This is the first half, written to `to` (`to = from` forced, in one pass: the advection's
+/// copy of its input field comes for free).
 #[allow(clippy::too_many_arguments)]
 pub fn half_step_forcing(
-    vel: &mut MacVelocity,
-    force: &mut MacVelocity,
-    pressure: &[f32],
-    geom: &FluidGeometry,
-    gravity: [f32; 3],
-    density: f32,
-    dt: f32,
-    clear: bool,
-) {
-    let k = half_impulse(vel.dims, density, dt);
-    let forcing = crate::fluid::project::Forcing {
-        force,
-        gravity,
-        h: 0.5 * dt,
-        clear,
-    };
-    crate::fluid::project::apply_forcing_and_gradient(vel, pressure, &geom.masks, &geom.bc, k, Some(forcing), None);
-    crate::fluid::boundary::sync_periodic(vel, &geom.bc);
-}
-
-/// The first half of [`half_step_forcing`] written to `to` (`to = from` forced, one pass: the
-/// advection's copy of its input field comes for free).
-#[allow(clippy::too_many_arguments)]
-pub fn half_step_forcing_into(
     from: &MacVelocity,
     to: &mut MacVelocity,
     force: &mut MacVelocity,
@@ -99,7 +79,7 @@ pub fn half_step_forcing_into(
     crate::fluid::boundary::sync_periodic(to, bc);
 }
 
-/// The second half of [`half_step_forcing`] as a row kernel, for the advection to run on each row
+/// The second half as a row kernel, for the advection to run on each row
 /// it has just written ([`crate::fluid::advect::advect`]); the caller clears the accumulator.
 pub(crate) fn half_step_rows<'a>(
     force: &'a MacVelocity,

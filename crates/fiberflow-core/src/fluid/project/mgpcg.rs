@@ -147,8 +147,8 @@ impl Hierarchy {
     }
 
     /// `z = V(r)`: one V-cycle from `z = 0`; returns `z·r` (taken in the last sweep). `scratch`
-    /// (the fine level's size) lets the fine level's smoothing run fused, out of place
-    /// ([`presmooth_restrict`], [`postsmooth_dot`]).
+    /// (the fine level's size) lets the fine level's smoothing run pipelined, out of place
+    /// ([`vcycle_piped`]).
     pub fn precondition(&mut self, fine: &Level, r: &[f32], z: &mut [f32], scratch: &mut [f32]) -> f64 {
         let cells = fine.cells();
         vcycle_piped(
@@ -180,7 +180,7 @@ fn vcycle_piped(
     want_dot: bool,
 ) -> f64 {
     if rest.is_empty() || !level.pair_is_pointwise() {
-        return vcycle_nu(level, b, x, rest, nu, nu_below, want_dot);
+        return vcycle(level, b, x, rest, nu, nu_below, want_dot);
     }
     let (next, tail) = rest.split_first_mut().expect("a coarser level");
     let pre: Vec<usize> = (0..nu).flat_map(|_| [0, 1]).collect();
@@ -219,42 +219,6 @@ fn vcycle_piped(
         &post,
         if want_dot { Last::Dot } else { Last::Nothing },
     )
-}
-
-/// [`vcycle`] with `nu` pairs on this level and `nu_below` below it.
-fn vcycle_nu(
-    level: &Level,
-    b: &[f32],
-    x: &mut [f32],
-    rest: &mut [Coarse],
-    nu: usize,
-    nu_below: usize,
-    want_dot: bool,
-) -> f64 {
-    if nu == nu_below || rest.is_empty() {
-        return vcycle(level, b, x, rest, nu, want_dot);
-    }
-    let (next, tail) = rest.split_first_mut().expect("a coarser level");
-    level.sweep(x, b, 0, 1.0, true);
-    level.sweep(x, b, 1, 1.0, false);
-    for _ in 1..nu {
-        level.sweep_pair(x, b, true, 1.0);
-    }
-    residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
-    let cells = next.level.cells();
-    let cx = &mut next.xr[..cells];
-    vcycle(&next.level, &next.b, cx, tail, nu_below, false);
-    prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
-    for _ in 1..nu {
-        level.sweep_pair(x, b, false, 1.0);
-    }
-    level.sweep(x, b, 1, 1.0, false);
-    if want_dot {
-        level.sweep_dot(x, b, 0)
-    } else {
-        level.sweep(x, b, 0, 1.0, false);
-        f64::NAN
-    }
 }
 
 fn coarsen(parent: &Level) -> Option<Coarse> {
@@ -326,9 +290,18 @@ fn coarsen(parent: &Level) -> Option<Coarse> {
     })
 }
 
-/// One V-cycle from `x = 0` on `level` and the levels below; with `want_dot`, returns `x·b` after
-/// it (NaN otherwise).
-fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usize, want_dot: bool) -> f64 {
+/// One V-cycle from `x = 0` on `level` (`nu` pairs of half sweeps, in full passes) and the levels
+/// below (`nu_below` pairs, [`vcycle_piped`]); with `want_dot`, returns `x·b` after it (NaN
+/// otherwise).
+fn vcycle(
+    level: &Level,
+    b: &[f32],
+    x: &mut [f32],
+    rest: &mut [Coarse],
+    nu: usize,
+    nu_below: usize,
+    want_dot: bool,
+) -> f64 {
     match rest.split_first_mut() {
         None => {
             // Coarsest level: symmetric Gauss–Seidel, s forward then s backward sweeps from 0.
@@ -348,19 +321,24 @@ fn vcycle(level: &Level, b: &[f32], x: &mut [f32], rest: &mut [Coarse], nu: usiz
             }
         }
         Some((next, tail)) => {
-            if nu == 1 && level.pair_is_pointwise() {
-                presmooth_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
-            } else {
-                level.sweep(x, b, 0, 1.0, true);
-                level.sweep(x, b, 1, 1.0, false);
-                for _ in 1..nu {
-                    level.sweep_pair(x, b, true, 1.0);
-                }
-                residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
+            level.sweep(x, b, 0, 1.0, true);
+            level.sweep(x, b, 1, 1.0, false);
+            for _ in 1..nu {
+                level.sweep_pair(x, b, true, 1.0);
             }
+            residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
             let cells = next.level.cells();
-            let cx = &mut next.xr[..cells];
-            vcycle(&next.level, &next.b, cx, tail, nu, false);
+            let (cx, cscratch) = next.xr.split_at_mut(cells);
+            vcycle_piped(
+                &next.level,
+                &next.b,
+                cx,
+                &mut cscratch[..cells],
+                tail,
+                nu_below,
+                nu_below,
+                false,
+            );
             prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
             // Post-smoothing: black then red, ν times; the last red half sweep takes x·b.
             for _ in 1..nu {
@@ -412,112 +390,9 @@ fn residual_restrict(
 }
 
 thread_local! {
-    /// Per-thread scratch of [`presmooth_restrict`].
+    /// Per-thread scratch of [`fine_smoothing`] (halo slabs and rows; every value is written before
+    /// it is read).
     static SCRATCH: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-/// The pre-smoothing from `x = 0` (one red then one black half sweep) and [`residual_restrict`]
-/// in one pass over the slabs, the same values bitwise: the two half sweeps are a pointwise
-/// function of `b` ([`Level::zero_pair_slab`]), so each task walks its range of slabs computing
-/// slab `k+1` of `x` and then the residual of slab `k`, restricted at once, while the three slabs
-/// are in its cache. The slabs just outside the range are computed into private buffers (the
-/// same values the neighbouring task writes), so no task reads what another writes.
-fn presmooth_restrict(
-    axes: &[Axis; 3],
-    fine: &Level,
-    x: &mut [f32],
-    b: &[f32],
-    coarse: &Level,
-    planes: &mut [f32],
-    bc: &mut [f32],
-) {
-    let [n0, n1, n2] = fine.n;
-    let [c0, c1, _] = coarse.n;
-    let (slab, plane) = (n0 * n1, c0 * c1);
-    let planes = &mut planes[..plane * n2];
-    let tasks = if fine.min_slabs() == usize::MAX {
-        1
-    } else {
-        rayon::current_num_threads().clamp(1, n2)
-    };
-    let per = n2.div_ceil(tasks);
-    let periodic_z = fine.periodic[2];
-    // The slab of virtual index v (None off a non-periodic side).
-    let real = |v: isize| -> Option<usize> {
-        if (0..n2 as isize).contains(&v) {
-            Some(v as usize)
-        } else if periodic_z {
-            Some(v.rem_euclid(n2 as isize) as usize)
-        } else {
-            None
-        }
-    };
-    x.par_chunks_mut(per * slab)
-        .zip(planes.par_chunks_mut(per * plane))
-        .enumerate()
-        .for_each(|(t, (xs, ps))| {
-            let k0 = (t * per) as isize;
-            let k1 = k0 + (xs.len() / slab) as isize;
-            // `b/D` of three consecutive slabs (a ring on the virtual index), the two halo slabs
-            // of `x`, a residual slab and a row: this thread's scratch, kept between calls (every
-            // value is written before it is read).
-            let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
-            scratch.resize(6 * slab + n0, 0.0);
-            let (ring, rest) = scratch.split_at_mut(3 * slab);
-            let (r0, ring12) = ring.split_at_mut(slab);
-            let (r1, r2) = ring12.split_at_mut(slab);
-            let mut ring = [r0, r1, r2];
-            let (halo_lo, rest) = rest.split_at_mut(slab);
-            let (halo_hi, res) = rest.split_at_mut(slab);
-            let at = |v: isize| (v - k0 + 3) as usize % 3;
-            let fill = |ring: &mut [&mut [f32]; 3], v: isize| {
-                if let Some(k) = real(v) {
-                    fine.scaled_slab(b, k, ring[at(v)]);
-                }
-            };
-            // Slab v of x after the two half sweeps, from the ring holding v−1, v, v+1.
-            let pair = |ring: &[&mut [f32]; 3], v: isize, out: &mut [f32]| {
-                let s = |w: isize| real(w).map(|_| &ring[at(w)][..]);
-                let k = real(v).expect("a slab inside the domain");
-                fine.zero_pair_slab(b, k, s(v - 1), ring[at(v)], s(v + 1), out);
-            };
-            fill(&mut ring, k0 - 2);
-            fill(&mut ring, k0 - 1);
-            fill(&mut ring, k0);
-            if real(k0 - 1).is_some() {
-                pair(&ring, k0 - 1, halo_lo);
-            }
-            fill(&mut ring, k0 + 1);
-            pair(&ring, k0, &mut xs[..slab]);
-            for k in k0..k1 {
-                fill(&mut ring, k + 2);
-                if k + 1 < k1 {
-                    let o = (k + 1 - k0) as usize * slab;
-                    pair(&ring, k + 1, &mut xs[o..o + slab]);
-                } else if real(k + 1).is_some() {
-                    pair(&ring, k + 1, halo_hi);
-                }
-                let xs = &*xs;
-                let local = |v: isize| {
-                    let o = (v - k0) as usize * slab;
-                    &xs[o..o + slab]
-                };
-                let lo = real(k - 1).map(|_| if k == k0 { &halo_lo[..] } else { local(k - 1) });
-                let hi = real(k + 1).map(|_| if k + 1 == k1 { &halo_hi[..] } else { local(k + 1) });
-                let mid = local(k);
-                let kk = k as usize;
-                let (rs, tmp) = res.split_at_mut(slab);
-                for (j, row) in rs.chunks_exact_mut(n0).enumerate() {
-                    let base = slab * kk + n0 * j;
-                    let nbrs = fine.rows_around(j, kk, lo, mid, hi);
-                    fine.row_into_rows(&mid[n0 * j..n0 * (j + 1)], nbrs, j, kk, Some(&b[base..base + n0]), row);
-                }
-                let o = (k - k0) as usize * plane;
-                restrict_slab(axes, n0, rs, c0, tmp, &mut ps[o..o + plane]);
-            }
-            SCRATCH.with(|s| *s.borrow_mut() = scratch);
-        });
-    combine_planes(axes, coarse, planes, bc);
 }
 
 /// How [`fine_smoothing`] starts each slab.
@@ -859,43 +734,6 @@ mod timing {
         });
     }
 
-    /// Mean ms of the fine level's pre-smoothing + restriction, fused (default) or separate
-    /// (`SEP=1`), from caches cold as in a time step (a 32 MB buffer is streamed before each call):
-    /// `N=64 cargo test --release -p fiberflow-core --lib presmoothing_timings -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn presmoothing_timings() {
-        rayon::scope(|_| {
-            let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
-            let dims = GridDims::new(n, n, n, 1.0);
-            let flags = CellFlags::all_fluid(dims);
-            let bc = DomainBoundaries::closed();
-            let masks = FaceMasks::build(&flags, &bc);
-            let fine = Level::fine(&flags, &masks, &bc);
-            let mut h = Hierarchy::new(&fine);
-            let c = dims.cells();
-            let b: Vec<f32> = (0..c).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
-            let mut x = vec![0.0f32; c];
-            let next = &mut h.levels[0];
-            let sep = std::env::var("SEP").is_ok();
-            let mut junk = vec![1.0f32; 8 << 20];
-            let mut el = 0.0;
-            for _ in 0..500 {
-                junk.par_iter_mut().for_each(|v| *v *= 1.0000001);
-                let t = Instant::now();
-                if sep {
-                    fine.sweep(&mut x, &b, 0, 1.0, true);
-                    fine.sweep(&mut x, &b, 1, 1.0, false);
-                    residual_restrict(&next.axes, &fine, &x, &b, &next.level, &mut next.xr, &mut next.b);
-                } else {
-                    presmooth_restrict(&next.axes, &fine, &mut x, &b, &next.level, &mut next.xr, &mut next.b);
-                }
-                el += t.elapsed().as_secs_f64();
-            }
-            println!("{} {:.3} ms", if sep { "separate" } else { "fused" }, el * 1e3 / 500.0);
-        });
-    }
-
     #[test]
     #[ignore]
     fn kernel_timings() {
@@ -936,10 +774,6 @@ mod timing {
             best(|| residual_restrict(&next.axes, &fine, &x, &b, &next.level, &mut next.xr, &mut next.b))
         );
         println!(
-            "pre+restr   {} ms (fused)",
-            best(|| presmooth_restrict(&next.axes, &fine, &mut x, &b, &next.level, &mut next.xr, &mut next.b))
-        );
-        println!(
             "prolong     {} ms",
             best(|| prolong_add(&next.axes, &fine, &next.b[..cells], &next.level, &mut next.rows, &mut x))
         );
@@ -965,13 +799,13 @@ mod tests {
     use super::*;
     use crate::grid::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, GridDims, Obstacle};
 
-    /// The fused pre-smoothing + restriction gives bitwise the values of the two half sweeps and
-    /// the residual restriction run one after the other, and the V-cycle with both fine-level
-    /// smoothings fused gives bitwise the V-cycle with them separate (and the same `z·r`), on walls,
-    /// outflow faces, obstacles, odd sizes and even periodic axes, with 1, 2 and 3 threads (other
-    /// slab ranges per task).
+    /// The pipelined V-cycle gives bitwise the V-cycle with every half sweep, the residual
+    /// restriction and the coarse correction as full passes one after the other (and the same
+    /// `z·r` to 1e-12), for ν = 1, 2, 3 pairs on the fine level, on walls, outflow faces,
+    /// obstacles, odd sizes and even periodic axes, with 1, 2 and 3 threads (other slab ranges per
+    /// task).
     #[test]
-    fn fused_smoothing_equals_the_separate_half_sweeps_bitwise() {
+    fn pipelined_vcycle_equals_the_one_in_full_passes_bitwise() {
         let sphere = Obstacle::Sphere {
             center: [0.5, 0.45, 0.5],
             radius: 0.2,
@@ -1004,29 +838,12 @@ mod tests {
             let fine = Level::fine(&flags, &masks, &bc);
             assert!(fine.pair_is_pointwise());
             let mut h = Hierarchy::new(&fine);
-            let next = &mut h.levels[0];
             let b: Vec<f32> = (0..fine.cells())
                 .map(|i| ((i * 7919) % 1009) as f32 / 500.0 - 1.0)
                 .collect();
-            let mut x1 = vec![0.0f32; fine.cells()];
-            fine.sweep(&mut x1, &b, 0, 1.0, true);
-            fine.sweep(&mut x1, &b, 1, 1.0, false);
-            let mut bc1 = vec![0.0f32; next.level.cells()];
-            residual_restrict(&next.axes, &fine, &x1, &b, &next.level, &mut next.xr, &mut bc1);
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             for threads in [1, 2, 3] {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-                let mut x2 = vec![f32::NAN; fine.cells()];
-                let next = &mut h.levels[0];
-                let mut bc2 = vec![f32::NAN; next.level.cells()];
-                pool.install(|| {
-                    presmooth_restrict(&next.axes, &fine, &mut x2, &b, &next.level, &mut next.xr, &mut bc2)
-                });
-                assert!(bits(&x1) == bits(&x2), "{n:?} {threads} threads: smoothed x differs");
-                assert!(
-                    bits(&bc1) == bits(&bc2),
-                    "{n:?} {threads} threads: coarse residual differs"
-                );
                 for nu in [1, 2, 3] {
                     // The V-cycle with ν pairs on the fine level, in full passes one after the other.
                     let mut z1 = vec![0.0f32; fine.cells()];
@@ -1038,7 +855,15 @@ mod tests {
                     let cells = next.level.cells();
                     residual_restrict(&next.axes, &fine, &z1, &b, &next.level, &mut next.xr, &mut next.b);
                     let cx = &mut next.xr[..cells];
-                    vcycle(&next.level, &next.b, cx, tail, SMOOTHING_SWEEPS, false);
+                    vcycle(
+                        &next.level,
+                        &next.b,
+                        cx,
+                        tail,
+                        SMOOTHING_SWEEPS,
+                        SMOOTHING_SWEEPS,
+                        false,
+                    );
                     prolong_add(&next.axes, &fine, cx, &next.level, &mut next.rows, &mut z1);
                     for _ in 0..nu {
                         fine.sweep(&mut z1, &b, 1, 1.0, false);
