@@ -13,8 +13,8 @@
 //! - restriction `R = Pᵀ` exactly (built by transposing the 1-D tables), which with the volume
 //!   weighting of the coarse operator makes the V-cycle a symmetric linear map;
 //! - smoothing: red–black Gauss–Seidel, `ν` sweeps red→black before the coarse correction and
-//!   `ν` sweeps black→red after (the adjoint order), starting from zero (`ν` = 2 on the fine
-//!   level, 3 below it); the coarsest level gets a fixed number of forward then backward sweeps.
+//!   `ν` sweeps black→red after (the adjoint order), starting from zero (`ν` = 3; see
+//!   [`FINE_SMOOTHING_SWEEPS`]); the coarsest level gets a fixed number of forward then backward sweeps.
 //!
 //! So the V-cycle is SPD (semi-definite with a null space handled by the caller) and CG may use
 //! it as a preconditioner; the iteration count stays nearly constant as the grid is refined.
@@ -31,9 +31,9 @@ pub(crate) const SMOOTHING_SWEEPS: usize = 3;
 ///
 /// Measured on the 64³ plume (residual after CG iterations 1, 2, 3; the step stops at the f32
 /// floor, 4.8e-3): coarse/fine pairs 1/1 give 0.46, 3.1e-2, 8.3e-3 (4 iterations); 3/2 give 0.14,
-/// 5.6e-3, 3.9e-4 (2.16 iterations on average over a run); 3/3 and 4/3 take 2 but cost more per
-/// iteration. 3/2 cut the pressure stage from ~15 to ~12.5 ms.
-pub(crate) const FINE_SMOOTHING_SWEEPS: usize = 2;
+/// 5.6e-3, 3.9e-4 (2.2–2.6 iterations over a run); 3/3 give 7.8e-2, 3.2e-3 (2 iterations in every
+/// step). Paired runs of 21 and 60 steps: 3/3 as fast as 3/2 or faster, and it is the steadier.
+pub(crate) const FINE_SMOOTHING_SWEEPS: usize = 3;
 
 /// 1-D prolongation weights from a coarse axis onto a fine axis and their transpose.
 #[derive(Debug, Clone)]
