@@ -262,7 +262,7 @@ impl Simulation {
                 fluid::forces::half_step_forcing(
                     &fl.vel,
                     &mut workspace.advect.src,
-                    &mut fl.force,
+                    &fl.force,
                     &fl.pressure,
                     geometry,
                     g,
@@ -384,13 +384,8 @@ impl Simulation {
     }
 }
 
-/// Fail with the stage's name if any velocity is NaN/Inf or above `limit` m/s; else the largest
-/// |u| (m/s).
-pub fn check_finite(vel: &crate::grid::MacVelocity, limit: f32, stage: &'static str, step: u64) -> SimResult<f32> {
-    check_speed(vel.max_abs_checked(), limit, stage, step)
-}
-
-/// [`check_finite`] from the largest |u| already taken (`None`: some velocity is NaN/Inf).
+/// Fail with the stage's name if any velocity is NaN/Inf (`m` is `None`) or above `limit` m/s;
+/// else the largest |u| (m/s), `m`, as taken by the diagnostics pass.
 fn check_speed(m: Option<f32>, limit: f32, stage: &'static str, step: u64) -> SimResult<f32> {
     let bad = m.is_none();
     let m = m.unwrap_or(f32::NAN);

@@ -60,7 +60,7 @@ pub fn apply_body_forces(
 pub fn half_step_forcing(
     from: &MacVelocity,
     to: &mut MacVelocity,
-    force: &mut MacVelocity,
+    force: &MacVelocity,
     pressure: &[f32],
     geom: &FluidGeometry,
     gravity: [f32; 3],
@@ -72,7 +72,6 @@ pub fn half_step_forcing(
         force,
         gravity,
         h: 0.5 * dt,
-        clear: false,
     };
     let (masks, bc) = (&geom.masks, &geom.bc);
     crate::fluid::project::apply_forcing_and_gradient(to, pressure, masks, bc, k, Some(forcing), Some(from));
@@ -96,7 +95,11 @@ pub(crate) fn half_step_rows<'a>(
         &geom.bc,
         force.dims,
         k,
-        Some((force, gravity, 0.5 * dt)),
+        Some(crate::fluid::project::Forcing {
+            force,
+            gravity,
+            h: 0.5 * dt,
+        }),
     )
 }
 

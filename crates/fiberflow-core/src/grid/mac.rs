@@ -144,22 +144,6 @@ impl MacVelocity {
             });
         }
     }
-    /// Largest |u| over all faces, or `None` if any value is NaN or infinite (one pass).
-    pub fn max_abs_checked(&self) -> Option<f32> {
-        use rayon::prelude::*;
-        let mut out = 0.0f32;
-        for a in &self.c {
-            let (m, bad) = a
-                .par_chunks(4096)
-                .map(max_abs_finite)
-                .reduce(|| (0.0, false), |p, q| (p.0.max(q.0), p.1 || q.1));
-            if bad {
-                return None;
-            }
-            out = out.max(m);
-        }
-        Some(out)
-    }
 
     /// Largest |u| over all faces (m/s); +∞ if any value is NaN or infinite.
     pub fn max_abs(&self) -> f32 {

@@ -19,7 +19,7 @@
 //! So the V-cycle is SPD (semi-definite with a null space handled by the caller) and CG may use
 //! it as a preconditioner; the iteration count stays nearly constant as the grid is refined.
 
-use super::poisson::{bit, dot, Level, FLUID};
+use super::poisson::{bit, dot, Level, SharedMut, FLUID};
 use rayon::prelude::*;
 
 /// Gauss–Seidel sweeps (red–black pairs) before and after each coarse correction on the levels
@@ -447,7 +447,7 @@ fn fine_smoothing(
     let colours = if zero_red { &colours[1..] } else { colours };
     let m = colours.len();
     let (restrict, plane, c0) = match &last {
-        Last::Restrict { axes, coarse, .. } => (Some((*axes, *coarse)), coarse.n[0] * coarse.n[1], coarse.n[0]),
+        Last::Restrict { axes, coarse, .. } => (Some(*axes), coarse.n[0] * coarse.n[1], coarse.n[0]),
         Last::Dot | Last::Nothing => (None, 0, 0),
     };
     let want_dot = matches!(last, Last::Dot);
@@ -475,7 +475,7 @@ fn fine_smoothing(
         First::Zero => 0,
     };
     let planes = match last {
-        Last::Restrict { planes, .. } => Some(Out(planes.as_mut_ptr())),
+        Last::Restrict { planes, .. } => Some(SharedMut(planes.as_mut_ptr())),
         Last::Dot | Last::Nothing => None,
     };
     let dots: Vec<Vec<f64>> = out
@@ -487,8 +487,8 @@ fn fine_smoothing(
             let mut scratch = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
             let halo = 2 * h as usize * slab;
             scratch.resize(halo + slab + n0 + tmp_len, 0.0);
-            let own = Out(os.as_mut_ptr());
-            let priv_ptr = Out(scratch.as_mut_ptr());
+            let own = SharedMut(os.as_mut_ptr());
+            let priv_ptr = SharedMut(scratch.as_mut_ptr());
             // Where virtual slab v lives: own slabs, else h private slabs below and h above.
             let at = |v: isize| -> *mut f32 {
                 let o = if (k0..k1).contains(&v) {
@@ -534,7 +534,7 @@ fn fine_smoothing(
                             let xs = unsafe { std::slice::from_raw_parts(at(v) as *const f32, slab) };
                             dots.push(super::poisson::dot_lanes(xs, &b[slab * k..slab * (k + 1)]));
                         }
-                    } else if let (Some((axes, coarse)), Some(planes)) = (restrict, planes) {
+                    } else if let (Some(axes), Some(planes)) = (restrict, planes) {
                         let sl = |w: Option<*const f32>| w.map(|p| unsafe { std::slice::from_raw_parts(p, slab) });
                         let (lo, hi) = (sl(nb(v - 1)), sl(nb(v + 1)));
                         let mid = unsafe { std::slice::from_raw_parts(at(v) as *const f32, slab) };
@@ -545,7 +545,6 @@ fn fine_smoothing(
                         }
                         let pl = unsafe { std::slice::from_raw_parts_mut(planes.0.add(k * plane), plane) };
                         restrict_slab(axes, n0, res, c0, row_tmp, pl);
-                        let _ = coarse;
                     }
                 }
             }
@@ -671,13 +670,6 @@ fn prolong_slab(
     }
 }
 
-/// Raw slab pointers of one task of [`fine_smoothing`] (each task writes only its own slabs and
-/// private buffers).
-#[derive(Clone, Copy)]
-struct Out(*mut f32);
-unsafe impl Send for Out {}
-unsafe impl Sync for Out {}
-
 #[cfg(test)]
 mod timing {
     use super::*;
@@ -706,6 +698,21 @@ mod timing {
         format!("wall {b:.2} cpu/threads {cpu:.2}")
     }
 
+    /// The fine level and hierarchy of an all-fluid closed `n³` box, and a fixed pseudo-random
+    /// right-hand side.
+    fn closed_box(n: usize) -> (Level, Hierarchy, Vec<f32>) {
+        let dims = GridDims::new(n, n, n, 1.0);
+        let flags = CellFlags::all_fluid(dims);
+        let bc = DomainBoundaries::closed();
+        let masks = FaceMasks::build(&flags, &bc);
+        let fine = Level::fine(&flags, &masks, &bc);
+        let h = Hierarchy::new(&fine);
+        let b = (0..dims.cells())
+            .map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5)
+            .collect();
+        (fine, h, b)
+    }
+
     /// Mean ms of one V-cycle on a 64³ closed box from caches cold as in a time step (`N` sets
     /// the size): `cargo test --release -p fiberflow-core --lib vcycle_timings -- --ignored --nocapture`.
     #[test]
@@ -713,14 +720,8 @@ mod timing {
     fn vcycle_timings() {
         rayon::scope(|_| {
             let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
-            let dims = GridDims::new(n, n, n, 1.0);
-            let flags = CellFlags::all_fluid(dims);
-            let bc = DomainBoundaries::closed();
-            let masks = FaceMasks::build(&flags, &bc);
-            let fine = Level::fine(&flags, &masks, &bc);
-            let mut h = Hierarchy::new(&fine);
-            let c = dims.cells();
-            let b: Vec<f32> = (0..c).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
+            let (fine, mut h, b) = closed_box(n);
+            let c = b.len();
             let (mut z, mut q) = (vec![0.0f32; c], vec![0.0f32; c]);
             let mut junk = vec![1.0f32; 8 << 20];
             let mut el = 0.0;
@@ -743,14 +744,8 @@ mod timing {
 
     fn kernel_timings_in_pool() {
         let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
-        let dims = GridDims::new(n, n, n, 1.0);
-        let flags = CellFlags::all_fluid(dims);
-        let bc = DomainBoundaries::closed();
-        let masks = FaceMasks::build(&flags, &bc);
-        let fine = Level::fine(&flags, &masks, &bc);
-        let mut h = Hierarchy::new(&fine);
-        let c = dims.cells();
-        let b: Vec<f32> = (0..c).map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5).collect();
+        let (fine, mut h, b) = closed_box(n);
+        let c = b.len();
         let mut x = vec![0.0f32; c];
         let mut r = vec![0.0f32; c];
         println!("sweep zero  {} ms", best(|| fine.sweep(&mut x, &b, 0, 1.0, true)));

@@ -493,14 +493,13 @@ pub(crate) fn apply_gradient<T: Copy + Into<f64> + Sync>(
 
 /// Body forces fused into [`apply_gradient`]: `u += h·(g_axis + f)` on each non-fixed face just
 /// before its gradient update (the same f32 operations as the two passes one after the other).
+#[derive(Clone, Copy)]
 pub(crate) struct Forcing<'a> {
     /// The per-face force-density accumulator `f` (m/s²).
-    pub force: &'a mut MacVelocity,
+    pub force: &'a MacVelocity,
     pub gravity: [f32; 3],
     /// Time over which the forces act (s).
     pub h: f32,
-    /// Zero the accumulator afterwards (on every face).
-    pub clear: bool,
 }
 
 /// The row kernel of [`apply_forcing_and_gradient`], also run by the advection on each row it has
@@ -512,8 +511,7 @@ pub(crate) struct GradientRows<'a, T> {
     dims: GridDims,
     periodic: [bool; 3],
     k: f64,
-    /// The accumulator, `g` and `h`.
-    forcing: Option<(&'a MacVelocity, [f32; 3], f32)>,
+    forcing: Option<Forcing<'a>>,
 }
 
 impl<'a, T: Copy + Into<f64> + Sync> GradientRows<'a, T> {
@@ -523,7 +521,7 @@ impl<'a, T: Copy + Into<f64> + Sync> GradientRows<'a, T> {
         bc: &DomainBoundaries,
         dims: GridDims,
         k: f64,
-        forcing: Option<(&'a MacVelocity, [f32; 3], f32)>,
+        forcing: Option<Forcing<'a>>,
     ) -> Self {
         Self {
             p,
@@ -546,7 +544,7 @@ impl<'a, T: Copy + Into<f64> + Sync> GradientRows<'a, T> {
         let j = row % s[1];
         let kk = row / s[1];
         // Branch-free inner loops (selects, so they vectorize): fixed faces keep their value.
-        if let Some((force, gravity, h)) = self.forcing {
+        if let Some(Forcing { force, gravity, h }) = self.forcing {
             let (g, f) = (gravity[axis], &force.c[axis][base..base + s[0]]);
             for ((o, &f), &fx) in out.iter_mut().zip(f).zip(fx) {
                 let forced = *o + h * (g + f);
@@ -626,31 +624,15 @@ pub(crate) fn apply_forcing_and_gradient<T: Copy + Into<f64> + Sync>(
     from: Option<&MacVelocity>,
 ) {
     let d = vel.dims;
-    let clear = {
-        let rows = GradientRows::new(
-            p,
-            masks,
-            bc,
-            d,
-            k,
-            forcing.as_ref().map(|f| (&*f.force, f.gravity, f.h)),
-        );
-        for axis in 0..3 {
-            let s0 = d.face_shape(axis)[0];
-            vel.c[axis].par_chunks_mut(s0).enumerate().for_each(|(row, out)| {
-                if let Some(src) = from {
-                    out.copy_from_slice(&src.c[axis][row * s0..(row + 1) * s0]);
-                }
-                rows.row(axis, row, out);
-            });
-        }
-        forcing.filter(|f| f.clear)
-    };
-    if let Some(f) = clear {
-        f.force
-            .c
-            .iter_mut()
-            .for_each(|c| c.par_iter_mut().for_each(|x| *x = 0.0));
+    let rows = GradientRows::new(p, masks, bc, d, k, forcing);
+    for axis in 0..3 {
+        let s0 = d.face_shape(axis)[0];
+        vel.c[axis].par_chunks_mut(s0).enumerate().for_each(|(row, out)| {
+            if let Some(src) = from {
+                out.copy_from_slice(&src.c[axis][row * s0..(row + 1) * s0]);
+            }
+            rows.row(axis, row, out);
+        });
     }
 }
 

@@ -60,10 +60,11 @@ pub(crate) struct Level {
 /// A fluid cell with all six faces open.
 const FULL: u8 = FLUID | FACES;
 
-/// Raw pointer shared between the threads of a red–black sweep (each colour pass writes only
-/// cells of its colour and reads only the other colour, so no element is raced on).
+/// Raw pointer shared between the tasks of a red–black sweep or a pipelined smoothing pass (each
+/// writes only elements no other task reads or writes meanwhile: its colour's cells, its own slabs
+/// and private buffers).
 #[derive(Clone, Copy)]
-struct SharedMut(*mut f32);
+pub(crate) struct SharedMut(pub(crate) *mut f32);
 unsafe impl Send for SharedMut {}
 unsafe impl Sync for SharedMut {}
 
