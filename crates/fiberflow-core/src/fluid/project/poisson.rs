@@ -618,24 +618,40 @@ impl Level {
                 update(0, edge_l, *xrow.add(1));
                 i = 2;
             }
-            if gs && self.full_row[j + n1 * k] != 0 {
-                // Interior of a row whose faces are all open: the update of every cell of a
-                // contiguous chunk is computed (a vectorizable loop reading only the row as it
-                // was), then stored for this colour's cells only (the others' values are unused:
-                // each colour's update reads only the other colour).
-                let inv = self.inv_diag[FACES as usize];
+            if gs {
+                // The row's interior: the update of every cell of a contiguous chunk is computed
+                // (a vectorizable loop reading only the row as it was), then stored for this
+                // colour's cells only (the others' values are unused: each colour's update reads
+                // only the other colour). A row whose cells are all fluid with six open faces
+                // takes the plain formula; any other the one of `update` with each neighbour kept
+                // by a select on the mask bits (the same values: +0 where `update` adds 0).
+                let full = self.full_row[j + n1 * k] != 0;
+                let inv_full = self.inv_diag[FACES as usize];
                 const W: usize = 64; // even: chunks keep the colour's parity
                 let mut tmp = [0.0f32; W];
                 let end = n0 - 1;
                 let mut c0 = i;
                 while c0 < end {
                     let len = W.min(end - c0);
-                    for (t, o) in tmp[..len].iter_mut().enumerate() {
-                        let ii = c0 + t;
-                        let s = cx * (*xrow.add(ii - 1) + *xrow.add(ii + 1))
-                            + cy * (*ym.add(ii) + *yp.add(ii))
-                            + cz * (*zm.add(ii) + *zp.add(ii));
-                        *o = (brow[ii] + s) * inv;
+                    if full {
+                        for (t, o) in tmp[..len].iter_mut().enumerate() {
+                            let ii = c0 + t;
+                            let s = cx * (*xrow.add(ii - 1) + *xrow.add(ii + 1))
+                                + cy * (*ym.add(ii) + *yp.add(ii))
+                                + cz * (*zm.add(ii) + *zp.add(ii));
+                            *o = (brow[ii] + s) * inv_full;
+                        }
+                    } else {
+                        let ms = &mrow[c0..c0 + len];
+                        for (t, (o, &m)) in tmp[..len].iter_mut().zip(ms).enumerate() {
+                            let ii = c0 + t;
+                            let m32 = m as u32;
+                            let keep = |v: f32, b: u32| f32::from_bits(v.to_bits() & 0u32.wrapping_sub((m32 >> b) & 1));
+                            let s = cx * (keep(*xrow.add(ii - 1), 0) + keep(*xrow.add(ii + 1), 1))
+                                + cy * (keep(*ym.add(ii), 2) + keep(*yp.add(ii), 3))
+                                + cz * (keep(*zm.add(ii), 4) + keep(*zp.add(ii), 5));
+                            *o = (brow[ii] + s) * self.inv_diag[(m & FACES) as usize];
+                        }
                     }
                     for t in (0..len).step_by(2) {
                         *xrow.add(c0 + t) = tmp[t];
