@@ -20,13 +20,13 @@ import time
 from typing import Any
 
 import fiberflow
-from fiberflow.viewer.app import Viewer
+from fiberflow.viewer.app import IDLE_FPS_CHOICES, Viewer
 from fiberflow.viewer.browser import CHROMIUM_ARGS, chromium_path
 
 
 
 def measure(
-    scene: str, seconds: float, rounds: int, render_hz: float, browser: Any
+    scene: str, seconds: float, rounds: int, render_hz: float, browser: Any, idle_fps: str = "auto"
 ) -> list[tuple[float, float, float, float]]:
     """`rounds` pairs of (bare steps/s, viewer steps/s, browser frames/s, chromium CPU cores),
     alternating chunks of `seconds`.
@@ -41,7 +41,9 @@ def measure(
         port = probe.getsockname()[1]
     bare_sim = fiberflow.load(scene)
     bare_sim.step(1)  # warm-up (first-step allocations), as below for the viewer's simulation
-    viewer = Viewer(fiberflow.load(scene), scene_name=scene, port=port, playing=False, render_hz=render_hz)
+    viewer = Viewer(
+        fiberflow.load(scene), scene_name=scene, port=port, playing=False, render_hz=render_hz, idle_fps=idle_fps
+    )
     viewer.start()
     viewer.worker.call(lambda sim: sim.step(1)).result(300)
     page = browser.new_page(viewport={"width": 1280, "height": 800}) if browser is not None else None
@@ -138,6 +140,12 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=10.0, help="length of each measured chunk")
     ap.add_argument("--rounds", type=int, default=4, help="bare/viewer pairs, alternating")
     ap.add_argument("--render-hz", type=float, default=20.0)
+    ap.add_argument(
+        "--idle-fps",
+        default="auto",
+        choices=IDLE_FPS_CHOICES,
+        help="the viewer's idle frame rate (default auto, the viewer's default; unlimited: no cap)",
+    )
     ap.add_argument("--no-browser", action="store_true", help="measure the viewer with no tab attached")
     args = ap.parse_args()
 
@@ -156,7 +164,7 @@ def main() -> int:
         pw = sync_playwright().start()
         browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
     try:
-        results = measure(args.scene, args.seconds, args.rounds, args.render_hz, browser)
+        results = measure(args.scene, args.seconds, args.rounds, args.render_hz, browser, args.idle_fps)
     finally:
         if browser is not None:
             browser.close()
@@ -174,7 +182,8 @@ def main() -> int:
         )
     print(
         f"{args.scene}: bare {b:.2f} steps/s; viewer {where} {v:.2f} steps/s; "
-        f"viewer cost {100.0 * (1.0 - v / b):.1f}% (render {args.render_hz:g} Hz, {os.cpu_count()} CPUs){tab}"
+        f"viewer cost {100.0 * (1.0 - v / b):.1f}% (render {args.render_hz:g} Hz, idle frame rate {args.idle_fps}, "
+        f"{os.cpu_count()} CPUs){tab}"
     )
     return 0
 

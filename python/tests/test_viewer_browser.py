@@ -4,7 +4,8 @@
 # are, gone when they are hidden); Step advances simulated time by exactly one dt; the coupling
 # slider changes the running simulation's parameter; a click in the scene (poke) raises the fluid's
 # kinetic energy above the same step without the poke; a failing action shows a message in the page
-# and the run goes on; two tabs watch at once; the Record button writes the next N frames.
+# and the run goes on; two tabs watch at once; the Record button writes the next N frames; an idle
+# page (this browser has no GPU) draws at most the idle frame rate, and at full rate once touched.
 from __future__ import annotations
 
 import io
@@ -304,3 +305,58 @@ def test_record_button_writes_the_next_frames(page: Any, viewer: Viewer) -> None
     pause(page, viewer)
     written = sorted(p.name for p in (run_dir / "npz").glob("frame_*.npz"))
     assert written == ["frame_00000.npz", "frame_00001.npz"], written
+
+
+def test_idle_page_draws_at_most_the_idle_frame_rate(page: Any, viewer: Viewer) -> None:
+    # This headless chromium draws with software WebGL (no GPU): in the default "auto" mode an idle
+    # page is capped at AUTO_IDLE_FPS frames per second, any pointer event lifts the cap at once, and
+    # "unlimited" picked in the Display panel removes it. The rate counted is that of the page's
+    # animation-frame callbacks (what drives its drawing), with the simulation paused so the counts
+    # measure the cap rather than how fast this machine draws.
+    from fiberflow.viewer.app import AUTO_IDLE_FPS, INTERACT_MS
+
+    pause(page, viewer)
+    state = page.evaluate("() => { const f = window.__fiberflowFrames; return f && [f.software, f.mode, f.cap()]; }")
+    assert state == [True, "auto", AUTO_IDLE_FPS]
+
+    def frame_rate(seconds: float, during: Optional[Callable[[int], None]] = None) -> float:
+        page.evaluate(
+            "() => { window.__ffN = 0; window.__ffT0 = performance.now(); const g = (window.__ffGen || 0) + 1;"
+            " window.__ffGen = g; const f = () => { if (window.__ffGen !== g) return; window.__ffN++;"
+            " requestAnimationFrame(f); }; requestAnimationFrame(f); }"
+        )
+        end, i = time.monotonic() + seconds, 0
+        while time.monotonic() < end:
+            if during is not None:
+                during(i)
+                i += 1
+            time.sleep(0.05)
+        n, span = page.evaluate("() => { window.__ffGen++; return [window.__ffN, performance.now() - window.__ffT0]; }")
+        return float(n) / (span / 1000.0)
+
+    box = page.locator("canvas").first.bounding_box()
+
+    def hover(i: int) -> None:  # moves near the canvas's lower-left corner: no click, no poke
+        page.mouse.move(box["x"] + 20 + 10 * (i % 2), box["y"] + box["height"] - 20)
+
+    try:
+        time.sleep(INTERACT_MS / 1000 + 0.5)  # the last interaction is over
+        idle = frame_rate(4.0)
+        assert idle <= AUTO_IDLE_FPS + 0.5, idle
+        busy = frame_rate(2.0, during=hover)
+        assert busy >= 4 * AUTO_IDLE_FPS, busy
+
+        if not control(page, "Idle frame rate (frames/s)").is_visible():
+            page.get_by_text("Display", exact=True).first.click()  # unfold the (folded) Display folder
+        control(page, "Idle frame rate (frames/s)").click()
+        page.get_by_role("option", name="unlimited", exact=True).click()
+        wait_for(lambda: viewer.idle_fps == "unlimited", what="the idle frame rate to reach the server")
+        wait_for(
+            lambda: page.evaluate("() => window.__fiberflowFrames.mode") == "unlimited",
+            what="the page to drop its cap",
+        )
+        time.sleep(INTERACT_MS / 1000 + 0.5)
+        free = frame_rate(2.0)
+        assert free >= 4 * AUTO_IDLE_FPS, free
+    finally:
+        viewer._set_idle_fps("auto")

@@ -1,6 +1,7 @@
 # Checks the `fiberflow view` command line without a browser: a busy port is refused with a clear
 # one-line message and a non-zero exit (viser alone would silently move to the next port), bad
-# arguments and unknown scenes fail the same way, and only loopback addresses count as local.
+# arguments (a bad port or idle frame rate) and unknown scenes fail the same way, and only loopback
+# addresses count as local.
 from __future__ import annotations
 
 import argparse
@@ -89,6 +90,18 @@ def test_unknown_scene_is_a_one_line_error(capsys: pytest.CaptureFixture[str]) -
 def test_invalid_port_is_rejected(capsys: pytest.CaptureFixture[str]) -> None:
     assert viewer.main(_parse(["--port", "70000"])) == 2
     assert "--port 70000" in capsys.readouterr().err
+
+
+def test_a_bad_idle_frame_rate_is_refused_before_binding(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        _parse(["--idle-fps", "3"])
+    assert exc.value.code == 2 and "--idle-fps" in capsys.readouterr().err
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    with pytest.raises(ValueError, match="idle frame rate must be one of auto, unlimited"):
+        Viewer(fiberflow.load("hair-in-current"), scene_name="hair-in-current", port=port, idle_fps="3")
+    check_port_free("127.0.0.1", port)  # nothing was left bound
 
 
 def test_only_loopback_hosts_count_as_local() -> None:

@@ -38,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=20.0,
         help="how often the scene in the page is redrawn, per second (default 20)",
     )
+    parser.add_argument(
+        "--idle-fps",
+        default="auto",
+        choices=("auto", "unlimited", "10", "5", "2", "1"),
+        help="frames per second a page draws while nobody uses it (default auto: a low rate in a browser "
+        "without a GPU, whose drawing takes the simulation's cores; no cap with a GPU)",
+    )
     parser.add_argument("--out", default="runs", help="where the Record button writes (default runs/)")
 
 
@@ -86,6 +93,7 @@ def main(args: argparse.Namespace) -> int:
             port=args.port,
             playing=not args.paused,
             render_hz=args.render_hz,
+            idle_fps=args.idle_fps,
             out_dir=args.out,
         )
     except PortInUseError as exc:

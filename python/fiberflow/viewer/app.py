@@ -29,6 +29,90 @@ import numpy as np
 from . import scene as scene_mod
 from .worker import PARAMETERS, SimWorker, Snapshot
 
+#: Idle frame-rate choices of the Display panel ("auto": [`AUTO_IDLE_FPS`] on a software WebGL
+#: renderer, no cap on a GPU).
+IDLE_FPS_CHOICES = ("auto", "unlimited", "10", "5", "2", "1")
+#: Frames per second a page on a software (GPU-less) WebGL renderer draws while idle, in "auto".
+AUTO_IDLE_FPS = 1.0
+#: After the last pointer, wheel or key event in a page, this long counts as interacting (the page
+#: draws at its full rate), in milliseconds.
+INTERACT_MS = 1000
+
+#: Installed once per page (viser replays it to every tab that connects), then re-run with each new
+#: mode: caps the rate of `requestAnimationFrame` callbacks (which drive the page's drawing) while
+#: nobody interacts with the page. In a browser without a GPU every frame is drawn on the CPU, on the
+#: same cores as the simulation.
+_FRAME_CAP_JS = """
+(() => {
+  const ff = window.__fiberflowFrames || (window.__fiberflowFrames = {});
+  ff.mode = "__MODE__";
+  if (ff.installed) return;
+  ff.installed = true;
+  ff.software = (() => {
+    try {
+      const gl = document.createElement("canvas").getContext("webgl");
+      if (!gl) return false;
+      const ext = gl.getExtension("WEBGL_debug_renderer_info");
+      const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+      return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+    } catch (e) {
+      return false;
+    }
+  })();
+  ff.cap = () => {
+    if (ff.mode === "unlimited") return 0;
+    if (ff.mode === "auto") return ff.software ? __AUTO__ : 0;
+    return Number(ff.mode) || 0;
+  };
+  const raf = window.requestAnimationFrame.bind(window);
+  const caf = window.cancelAnimationFrame.bind(window);
+  // Frames held back: id -> [timer, callback]. An interaction releases them at once.
+  const waiting = new Map();
+  let last = 0, next = 1;
+  const run = (cb) => (t) => { last = performance.now(); cb(t); };
+  ff.busyUntil = 0;
+  const busy = () => {
+    ff.busyUntil = performance.now() + __INTERACT_MS__;
+    for (const [timer, cb] of waiting.values()) { clearTimeout(timer); raf(run(cb)); }
+    waiting.clear();
+  };
+  for (const ev of ["pointerdown", "pointermove", "pointerup", "wheel", "keydown", "touchstart", "touchmove"]) {
+    window.addEventListener(ev, busy, { capture: true, passive: true });
+  }
+  window.requestAnimationFrame = (cb) => {
+    const fps = ff.cap();
+    const now = performance.now();
+    const wait = fps > 0 && now >= ff.busyUntil ? last + 1000 / fps - now : 0;
+    if (wait <= 0) return raf(run(cb));
+    const id = -(next++);
+    const timer = setTimeout(() => { waiting.delete(id); raf(run(cb)); }, wait);
+    waiting.set(id, [timer, cb]);
+    return id;
+  };
+  window.cancelAnimationFrame = (id) => {
+    if (id < 0) {
+      const w = waiting.get(id);
+      if (w) clearTimeout(w[0]);
+      waiting.delete(id);
+    } else {
+      caf(id);
+    }
+  };
+})();
+"""
+
+
+def frame_cap_js(mode: str) -> str:
+    """The page script that sets the idle frame-rate `mode` (one of [`IDLE_FPS_CHOICES`])."""
+    if mode not in IDLE_FPS_CHOICES:
+        raise ValueError(f"idle frame rate must be one of {', '.join(IDLE_FPS_CHOICES)} (got {mode!r})")
+    return (
+        _FRAME_CAP_JS.replace("__MODE__", mode)
+        .replace("__AUTO__", repr(AUTO_IDLE_FPS))
+        .replace("__INTERACT_MS__", str(INTERACT_MS))
+    )
+
+
 HELP = """\
 **fiberflow live viewer**
 
@@ -43,6 +127,10 @@ HELP = """\
   message below and the run continues with the old value.
 - *Velocity slice* draws the fluid velocity as arrows on a plane you move with its slider.
 - *Record* writes the next N frames to the output formats (VTK, USD, NPZ, MP4).
+- *Display → Idle frame rate*: while you are not using the page, it draws at most this many frames
+  per second. *auto* caps it (1 per second) only in a browser without a GPU, whose software drawing
+  takes the CPU cores the simulation runs on; any mouse, wheel or key event gives full speed back
+  for a second.
 """
 
 
@@ -92,6 +180,7 @@ class Viewer:
         port: int = 8080,
         playing: bool = True,
         render_hz: float = 20.0,
+        idle_fps: str = "auto",
         out_dir: str | os.PathLike[str] = "runs",
         loader: Optional[Callable[[str], Any]] = None,
         gallery: Optional[list[str]] = None,
@@ -99,6 +188,7 @@ class Viewer:
     ) -> None:
         import viser
 
+        frame_cap_js(idle_fps)  # refuse a bad mode before binding anything
         check_port_free(host, port)
         self.host = host
         self.render_hz = render_hz
@@ -125,6 +215,7 @@ class Viewer:
         # with the simulation for the same cores. Nothing drawn here casts a shadow anyway.
         self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
         self.server.scene.configure_environment_map(hdri=None)
+        self._set_idle_fps(idle_fps)
         self.drawer = scene_mod.SceneDrawer(self.server)
         self.worker = SimWorker(
             sim, scene_name=scene_name, playing=playing, snapshot_hz=render_hz, on_message=self._message
@@ -141,6 +232,14 @@ class Viewer:
         if ":" in host and not host.startswith("["):
             host = f"[{host}]"
         return f"http://{host}:{self.port}/"
+
+    def _set_idle_fps(self, mode: str) -> None:
+        """Cap the frame rate of every page (those connected and those to come) while idle."""
+        from viser import _messages  # the script message is viser's own (its Plotly support uses it)
+
+        source = frame_cap_js(mode)
+        self.idle_fps = mode
+        self.server._websock_server.queue_message(_messages.RunJavascriptMessage(source=source))
 
     def start(self) -> "Viewer":
         self.worker.start()
@@ -259,6 +358,14 @@ class Viewer:
                 hint="draw every k-th tracer above this many (saves the browser)",
             )
             self.gui_speed_max = gui.add_number("Speed scale max (m/s, 0 = auto)", 0.0, min=0.0, step=0.01)
+            self.gui_idle_fps = gui.add_dropdown(
+                "Idle frame rate (frames/s)",
+                IDLE_FPS_CHOICES,
+                initial_value=self.idle_fps,
+                hint=f"how often the page draws while you are not using it; auto: {AUTO_IDLE_FPS:g}/s in a browser "
+                "without a GPU (software WebGL, which draws on the simulation's cores), else no cap",
+            )
+        self.gui_idle_fps.on_update(lambda e: self._set_idle_fps(str(self.gui_idle_fps.value)))
         for h in (self.gui_show_particles, self.gui_show_tracers, self.gui_max_tracers, self.gui_speed_max):
             h.on_update(lambda e: self._update_display())
 
