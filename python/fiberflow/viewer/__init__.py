@@ -19,6 +19,8 @@ __all__ = ["add_arguments", "main", "DEFAULT_SCENE", "DEFAULT_PORT"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of `fiberflow view`."""
+    from .app import IDLE_FPS_CHOICES  # numpy only: no viser needed to parse arguments
+
     parser.add_argument(
         "scene",
         nargs="?",
@@ -41,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--idle-fps",
         default="auto",
-        choices=("auto", "unlimited", "10", "5", "2", "1"),
+        choices=IDLE_FPS_CHOICES,
         help="frames per second a page draws while nobody uses it (default auto: a low rate in a browser "
         "without a GPU, whose drawing takes the simulation's cores; no cap with a GPU)",
     )

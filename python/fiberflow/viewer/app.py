@@ -113,7 +113,7 @@ def frame_cap_js(mode: str) -> str:
     )
 
 
-HELP = """\
+HELP = f"""\
 **fiberflow live viewer**
 
 - **Play / Pause / Step / Reset** drive the simulation; *Step* pauses and advances exactly one time step.
@@ -128,7 +128,7 @@ HELP = """\
 - *Velocity slice* draws the fluid velocity as arrows on a plane you move with its slider.
 - *Record* writes the next N frames to the output formats (VTK, USD, NPZ, MP4).
 - *Display → Idle frame rate*: while you are not using the page, it draws at most this many frames
-  per second. *auto* caps it (1 per second) only in a browser without a GPU, whose software drawing
+  per second. *auto* caps it ({AUTO_IDLE_FPS:g} per second) only in a browser without a GPU, whose software drawing
   takes the CPU cores the simulation runs on; any mouse, wheel or key event gives full speed back
   for a second.
 """
