@@ -386,14 +386,6 @@ impl<'a> System<'a> {
     }
 }
 
-/// The faces of a row (`n0` long) that may need the general path after the branch-free interior
-/// formula: only the two end faces of a full row, else all.
-#[inline]
-fn general_faces(full: bool, n0: usize) -> impl Iterator<Item = usize> {
-    let (lo, hi) = if full { (1, n0 - 1) } else { (n0, n0) };
-    (0..lo).chain(hi..n0)
-}
-
 /// Row `row` of `b = u* + α R`: `u*` on unknown faces (0 elsewhere), then the row's boundary
 /// entries (see [`ViscosityWorkspace`]), their known faces read from `ustar`.
 fn rhs_row(sys: &System, ustar: &[f32], row: usize, out: &mut [f32]) {
@@ -637,7 +629,8 @@ fn jacobi_block(sys: &System, ustar: &[f32], r: &mut [f32], d: &mut [f32]) -> ([
 }
 
 /// `out = A·x` on unknown faces, 0 elsewhere; returns `Σ x·out` (deterministic: per-row partial
-/// sums added in row order).
+/// sums added in row order). The same loops as [`sweep_row`]: the interior of each row branch-free
+/// (plain on a full row, masked on any other), the end faces and x-wrapping rows face by face.
 fn apply(sys: &System, x: &[f32], out: &mut [f32]) -> f64 {
     let System {
         s,
@@ -656,30 +649,47 @@ fn apply(sys: &System, x: &[f32], out: &mut [f32]) -> f64 {
             let (j, k, base, g, oy) = (fr.j, fr.k, fr.base, fr.g, fr.oy);
             let n0 = s[0];
             let win = flat_window(x, s, len, k);
-            // As in `sweep_row`: the branch-free formula on every interior face, then the general
-            // path for the faces that are not interior unknowns with six unknown neighbours.
-            let vector = n0 > 2 && len[0] == n0;
-            if vector {
-                let [c, l, r, ym, yp, zm, zp] = fr.interior(win, n0);
-                let dg = 1.0 + alpha * 6.0;
-                let oo = &mut o[1..n0 - 1];
-                for i in 0..n0 - 2 {
-                    let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
-                    oo[i] = dg * c[i] - alpha * sum;
-                }
-            }
-            for i in general_faces(vector && full_row[row] != 0, n0) {
+            let face = |i: usize| -> f32 {
                 let f = base + i;
                 let m = mask[f];
-                if vector && i > 0 && i + 1 < n0 && m == FULL {
-                    continue;
+                if m & UNKNOWN == 0 {
+                    return 0.0;
                 }
-                o[i] = if m & UNKNOWN == 0 {
-                    0.0
+                let sum = neighbour_sum(s, len, [i, j, k], g + i, m, oy, win);
+                (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum
+            };
+            if n0 <= 2 || len[0] != n0 {
+                for (i, v) in o.iter_mut().enumerate() {
+                    *v = face(i);
+                }
+            } else {
+                let n = n0 - 2;
+                let [c, l, r, ym, yp, zm, zp] = fr.interior(win, n0);
+                let (c, l, r, ym, yp, zm, zp) = (&c[..n], &l[..n], &r[..n], &ym[..n], &yp[..n], &zm[..n], &zp[..n]);
+                let oo = &mut o[1..n0 - 1];
+                if full_row[row] != 0 {
+                    let dg = 1.0 + alpha * 6.0;
+                    for i in 0..n {
+                        let sum = l[i] + r[i] + ym[i] + yp[i] + zm[i] + zp[i];
+                        oo[i] = dg * c[i] - alpha * sum;
+                    }
                 } else {
-                    let sum = neighbour_sum(s, len, [i, j, k], g + i, m, oy, win);
-                    (1.0 + alpha * diag[f] as f32) * x[f] - alpha * sum
-                };
+                    let (ms, ds) = (&mask[base + 1..base + n0 - 1], &diag[base + 1..base + n0 - 1]);
+                    for i in 0..n {
+                        let m = ms[i] as u32;
+                        let keep = |v: f32, bit: u32| f32::from_bits(v.to_bits() & 0u32.wrapping_sub((m >> bit) & 1));
+                        let sum = keep(l[i], 0)
+                            + keep(r[i], 1)
+                            + keep(ym[i], 2)
+                            + keep(yp[i], 3)
+                            + keep(zm[i], 4)
+                            + keep(zp[i], 5);
+                        let ax = (1.0 + alpha * ds[i] as f32) * c[i] - alpha * sum;
+                        oo[i] = keep(ax, 6);
+                    }
+                }
+                o[0] = face(0);
+                o[n0 - 1] = face(n0 - 1);
             }
             // `out` is 0 off the unknown faces.
             let mut dot = 0.0f64;
