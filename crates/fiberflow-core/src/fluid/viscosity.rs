@@ -19,7 +19,7 @@
 
 use crate::error::{SimError, SimResult};
 use crate::fluid::advect::AdvectWorkspace;
-use crate::fluid::project::dot_lanes;
+use crate::fluid::project::{dot_lanes, keep_if_bit};
 use crate::grid::{Boundary, DomainBoundaries, Face, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -469,9 +469,8 @@ fn sweep_row(sys: &System, row: usize, win: Window, b: &[f32], out: &mut [f32], 
             oo[i] = c[i] + rv * inv;
         }
     } else {
-        // Equal lengths up front, so the loop has no bounds checks and vectorizes; `keep(v, bit)`
-        // is `v` where the mask has `bit`, else +0 (a select on the bits: no branch, and the
-        // neighbours that do not count, whatever they hold, never reach the sum).
+        // Equal lengths up front, so the loop has no bounds checks and vectorizes; each neighbour
+        // is kept by its mask bit ([`keep_if_bit`]).
         let n = n0 - 2;
         let (ms, ds) = (&mask[base + 1..base + n0 - 1], &diag[base + 1..base + n0 - 1]);
         let (c, l, r, ym, yp, zm, zp, bb) = (
@@ -487,7 +486,7 @@ fn sweep_row(sys: &System, row: usize, win: Window, b: &[f32], out: &mut [f32], 
         let (oo, rs) = (&mut oo[..n], &mut rs[..n]);
         for i in 0..n {
             let m = ms[i] as u32;
-            let keep = |v: f32, bit: u32| f32::from_bits(v.to_bits() & 0u32.wrapping_sub((m >> bit) & 1));
+            let keep = |v: f32, bit: u32| keep_if_bit(v, m, bit);
             let sum = keep(l[i], 0) + keep(r[i], 1) + keep(ym[i], 2) + keep(yp[i], 3) + keep(zm[i], 4) + keep(zp[i], 5);
             let d = ds[i] as f32;
             let rv = bb[i] - ((1.0 + alpha * d) * c[i] - alpha * sum);
@@ -677,7 +676,7 @@ fn apply(sys: &System, x: &[f32], out: &mut [f32]) -> f64 {
                     let (ms, ds) = (&mask[base + 1..base + n0 - 1], &diag[base + 1..base + n0 - 1]);
                     for i in 0..n {
                         let m = ms[i] as u32;
-                        let keep = |v: f32, bit: u32| f32::from_bits(v.to_bits() & 0u32.wrapping_sub((m >> bit) & 1));
+                        let keep = |v: f32, bit: u32| keep_if_bit(v, m, bit);
                         let sum = keep(l[i], 0)
                             + keep(r[i], 1)
                             + keep(ym[i], 2)

@@ -31,8 +31,8 @@ use crate::fluid::boundary::sync_periodic;
 use crate::grid::{CellFlags, DomainBoundaries, FaceMasks, GridDims, MacVelocity};
 use mgpcg::Hierarchy;
 use pcg::CgVectors;
-pub(crate) use poisson::dot_lanes;
 use poisson::{dot, jacobi, Level, NullSpace, FLUID};
+pub(crate) use poisson::{dot_lanes, keep_if_bit};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 

@@ -646,7 +646,7 @@ impl Level {
                         for (t, (o, &m)) in tmp[..len].iter_mut().zip(ms).enumerate() {
                             let ii = c0 + t;
                             let m32 = m as u32;
-                            let keep = |v: f32, b: u32| f32::from_bits(v.to_bits() & 0u32.wrapping_sub((m32 >> b) & 1));
+                            let keep = |v: f32, b: u32| keep_if_bit(v, m32, b);
                             let s = cx * (keep(*xrow.add(ii - 1), 0) + keep(*xrow.add(ii + 1), 1))
                                 + cy * (keep(*ym.add(ii), 2) + keep(*yp.add(ii), 3))
                                 + cz * (keep(*zm.add(ii), 4) + keep(*zp.add(ii), 5));
@@ -752,6 +752,14 @@ impl Level {
         self.sweep(x, b, a, omega, false);
         self.sweep(x, b, bcol, omega, false);
     }
+}
+
+/// `v` where bit `bit` of `m` is set, else +0: a select on the bits, with no branch (the loops
+/// that mask neighbours by a cell's or face's bits stay vectorizable, and a masked-out value,
+/// whatever it holds, never reaches a sum).
+#[inline(always)]
+pub(crate) fn keep_if_bit(v: f32, m: u32, bit: u32) -> f32 {
+    f32::from_bits(v.to_bits() & 0u32.wrapping_sub((m >> bit) & 1))
 }
 
 /// `Σ a_i b_i` in f64 with four independent accumulators (a fixed order: deterministic).
