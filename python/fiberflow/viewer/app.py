@@ -46,7 +46,10 @@ _FRAME_CAP_JS = """
 (() => {
   const ff = window.__fiberflowFrames || (window.__fiberflowFrames = {});
   ff.mode = "__MODE__";
-  if (ff.installed) return;
+  if (ff.installed) {
+    ff.release();  // frames held under the old mode go now
+    return;
+  }
   ff.installed = true;
   ff.software = (() => {
     try {
@@ -54,6 +57,8 @@ _FRAME_CAP_JS = """
       if (!gl) return false;
       const ext = gl.getExtension("WEBGL_debug_renderer_info");
       const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+      const lose = gl.getExtension("WEBGL_lose_context");
+      if (lose) lose.loseContext();
       return /swiftshader|llvmpipe|softpipe|software/i.test(name);
     } catch (e) {
       return false;
@@ -66,15 +71,26 @@ _FRAME_CAP_JS = """
   };
   const raf = window.requestAnimationFrame.bind(window);
   const caf = window.cancelAnimationFrame.bind(window);
-  // Frames held back: id -> [timer, callback]. An interaction releases them at once.
-  const waiting = new Map();
-  let last = 0, next = 1;
-  const run = (cb) => (t) => { last = performance.now(); cb(t); };
+  // Frames held back, by the (negative) id handed out: {timer, cb, native}. A held frame is
+  // passed to the browser when its time comes or on an interaction; `native` then keeps the
+  // browser's id so that cancelling the held id still cancels it.
+  const held = new Map();
+  let last = -Infinity, next = 1;
+  const pass = (id) => {
+    const h = held.get(id);
+    if (!h || h.native !== undefined) return;
+    clearTimeout(h.timer);
+    h.native = raf((t) => {
+      held.delete(id);
+      last = performance.now();
+      h.cb(t);
+    });
+  };
+  ff.release = () => { for (const id of [...held.keys()]) pass(id); };
   ff.busyUntil = 0;
   const busy = () => {
     ff.busyUntil = performance.now() + __INTERACT_MS__;
-    for (const [timer, cb] of waiting.values()) { clearTimeout(timer); raf(run(cb)); }
-    waiting.clear();
+    ff.release();
   };
   for (const ev of ["pointerdown", "pointermove", "pointerup", "wheel", "keydown", "touchstart", "touchmove"]) {
     window.addEventListener(ev, busy, { capture: true, passive: true });
@@ -83,20 +99,23 @@ _FRAME_CAP_JS = """
     const fps = ff.cap();
     const now = performance.now();
     const wait = fps > 0 && now >= ff.busyUntil ? last + 1000 / fps - now : 0;
-    if (wait <= 0) return raf(run(cb));
+    if (wait <= 0) {
+      return raf((t) => {
+        last = performance.now();
+        cb(t);
+      });
+    }
     const id = -(next++);
-    const timer = setTimeout(() => { waiting.delete(id); raf(run(cb)); }, wait);
-    waiting.set(id, [timer, cb]);
+    held.set(id, { timer: setTimeout(() => pass(id), wait), cb, native: undefined });
     return id;
   };
   window.cancelAnimationFrame = (id) => {
-    if (id < 0) {
-      const w = waiting.get(id);
-      if (w) clearTimeout(w[0]);
-      waiting.delete(id);
-    } else {
-      caf(id);
-    }
+    if (id >= 0) return caf(id);
+    const h = held.get(id);
+    if (!h) return;
+    clearTimeout(h.timer);
+    if (h.native !== undefined) caf(h.native);
+    held.delete(id);
   };
 })();
 """
@@ -239,6 +258,8 @@ class Viewer:
 
         source = frame_cap_js(mode)
         self.idle_fps = mode
+        # viser keeps every script message (each has a unique key) and replays them in order to a
+        # tab that connects: a few kB per change of this setting, the last one wins.
         self.server._websock_server.queue_message(_messages.RunJavascriptMessage(source=source))
 
     def start(self) -> "Viewer":

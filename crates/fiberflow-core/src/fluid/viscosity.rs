@@ -522,8 +522,11 @@ fn jacobi_sweep(sys: &System, ustar: &[f32], x: &[f32], y: &mut [f32], with_b: b
     partial.iter().fold((0.0, 0.0), |acc, p| (acc.0 + p.0, acc.1 + p.1))
 }
 
-/// Jacobi sweeps per pipelined pass ([`jacobi_block`]).
+/// Jacobi sweeps per pipelined pass ([`jacobi_block`]), and the fewest a solve takes.
 const BLOCK: usize = 3;
+/// Fewest z-slabs per thread for the pipelined pass (each task recomputes up to 2·(BLOCK − 1)
+/// halo slabs per sweep below the last; a thinner grid sweeps in full passes, all rows in parallel).
+const MIN_SLABS_PER_TASK: usize = 4;
 
 /// [`BLOCK`] Jacobi sweeps from `x = u*` (`ustar`) in one pipelined pass over the z-slabs, the
 /// same values bitwise as [`jacobi_sweep`] passes one after the other: sweep `s` runs one slab
@@ -829,11 +832,13 @@ impl JacobiStop {
 }
 
 /// Jacobi sweeps from `x = u*` for weak diffusion (one pass each, cheaper than CG's three per
-/// iteration): first [`BLOCK`] of them in one pipelined pass ([`jacobi_block`]; a flow that
-/// needed fewer gets the more accurate result of all three, at the memory traffic of one), then
-/// one by one until [`JacobiStop`] says so. `b` is formed row by row from `u*`, which `x` keeps
-/// until the end; the iterates alternate between `r` and `d`, and the last is swapped into `x`.
-/// Returns the sweeps.
+/// iteration): at least [`BLOCK`] of them (fewer only under a smaller iteration cap; a flow that
+/// needed fewer gets the more accurate result), then one by one until [`JacobiStop`] says so. The
+/// first [`BLOCK`] run as one pipelined pass ([`jacobi_block`]) where the grid allows it (a
+/// non-periodic z-axis and at least [`MIN_SLABS_PER_TASK`] slabs per thread, else one pass each:
+/// bitwise the same values, so the result does not depend on the thread count). `b` is formed row
+/// by row from `u*`, which `x` keeps until the end; the iterates alternate between `r` and `d`, and
+/// the last is swapped into `x`. Returns the sweeps.
 fn jacobi_solve(
     sys: &System,
     params: &ViscosityParams,
@@ -848,26 +853,27 @@ fn jacobi_solve(
         bnorm: 0.0,
         prev: f64::INFINITY,
     };
-    // Sweep `it` (1-based) writes r when odd, d when even.
-    let (mut it, mut done) = (0, false);
-    if !sys.periodic_z && params.max_iterations >= BLOCK {
+    let min_sweeps = BLOCK.min(params.max_iterations.max(1));
+    let pipelined =
+        !sys.periodic_z && min_sweeps == BLOCK && sys.s[2] >= MIN_SLABS_PER_TASK * rayon::current_num_threads();
+    // Sweep `it` (1-based) writes r when odd, d when even; every sweep's residual goes through
+    // `stop` (NaN checks included), and once it has said stop the sweeps end at `min_sweeps`.
+    let (mut it, mut stopped) = (0, false);
+    if pipelined {
         let (rr, bb) = jacobi_block(sys, x, r, d);
-        it = BLOCK;
         for (n, &rr) in rr.iter().enumerate() {
-            if stop.after(n + 1, rr, bb)? {
-                done = true;
-                break;
-            }
+            stopped |= stop.after(n + 1, rr, bb)?;
         }
+        it = BLOCK;
     }
-    while !done {
+    while !(stopped && it >= min_sweeps) {
         let (rr, bb) = match it {
             0 => jacobi_sweep(sys, x, x, r, true),
             _ if it % 2 == 1 => jacobi_sweep(sys, x, r, d, false),
             _ => jacobi_sweep(sys, x, d, r, false),
         };
         it += 1;
-        done = stop.after(it, rr, bb)?;
+        stopped |= stop.after(it, rr, bb)?;
     }
     std::mem::swap(x, if it % 2 == 1 { r } else { d });
     Ok(it)
@@ -1071,6 +1077,42 @@ mod tests {
                     assert_eq!(bbp.to_bits(), bb.to_bits(), "{case}: ‖b‖²");
                 }
             }
+        }
+    }
+
+    /// Whether the first sweeps run pipelined (one thread here: 8 slabs ≥ 4 per thread) or in full
+    /// passes (three threads: too few slabs per thread), `diffuse` gives bitwise the same field and
+    /// sweep count, also for a diffusion so weak that one sweep would meet the tolerance.
+    #[test]
+    fn the_solve_does_not_depend_on_whether_the_sweeps_are_pipelined() {
+        let dims = GridDims::new(12, 10, 8, 0.1);
+        let flags = CellFlags::from_obstacles(
+            dims,
+            &[Obstacle::Sphere {
+                center: [0.6, 0.5, 0.4],
+                radius: 0.2,
+            }],
+        );
+        let mut bc = DomainBoundaries::closed();
+        bc.set(Face::XMax, Boundary::Outflow);
+        let masks = FaceMasks::build(&flags, &bc);
+        let mut u0 = MacVelocity::zeros(dims);
+        u0.fill_with(|a, p| (7.0 * p[0] + a as f32).sin() * (4.0 * p[1]).cos() + p[2]);
+        let params = ViscosityParams::default();
+        let run = |threads: usize, nu: f32| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut u = u0.clone();
+            let mut scratch = AdvectWorkspace::new(dims);
+            let mut ws = ViscosityWorkspace::default();
+            let its = pool.install(|| diffuse(&mut u, &masks, &bc, nu, 0.1, &params, &mut scratch, &mut ws).unwrap());
+            (its, u.c.map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()))
+        };
+        for nu in [1e-7f32, 1e-4] {
+            let (its1, u1) = run(1, nu);
+            let (its3, u3) = run(3, nu);
+            assert_eq!(its1, its3, "ν = {nu}: sweeps");
+            assert!(u1 == u3, "ν = {nu}: fields differ");
+            assert!(its1 >= 3 * BLOCK, "ν = {nu}: {its1} sweeps");
         }
     }
 
