@@ -20,7 +20,7 @@ import time
 from typing import Any
 
 import fiberflow
-from fiberflow.viewer.app import IDLE_FPS_CHOICES, Viewer
+from fiberflow.viewer.app import DEFAULT_RENDER_HZ, IDLE_FPS_CHOICES, Viewer
 from fiberflow.viewer.browser import CHROMIUM_ARGS, chromium_path
 
 
@@ -139,7 +139,7 @@ def main() -> int:
     ap.add_argument("--scene", default="hair-in-current")
     ap.add_argument("--seconds", type=float, default=10.0, help="length of each measured chunk")
     ap.add_argument("--rounds", type=int, default=4, help="bare/viewer pairs, alternating")
-    ap.add_argument("--render-hz", type=float, default=20.0)
+    ap.add_argument("--render-hz", type=float, default=DEFAULT_RENDER_HZ)
     ap.add_argument(
         "--idle-fps",
         default="auto",

@@ -19,7 +19,7 @@ __all__ = ["add_arguments", "main", "DEFAULT_SCENE", "DEFAULT_PORT"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of `fiberflow view`."""
-    from .app import IDLE_FPS_CHOICES  # numpy only: no viser needed to parse arguments
+    from .app import DEFAULT_RENDER_HZ, IDLE_FPS_CHOICES  # numpy only: no viser needed to parse arguments
 
     parser.add_argument(
         "scene",
@@ -37,8 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--render-hz",
         type=float,
-        default=20.0,
-        help="how often the scene in the page is redrawn, per second (default 20)",
+        default=DEFAULT_RENDER_HZ,
+        help=f"how often the scene in the page is updated, per second (default {DEFAULT_RENDER_HZ:g})",
     )
     parser.add_argument(
         "--idle-fps",

@@ -76,7 +76,7 @@ class SimWorker:
         *,
         scene_name: str,
         playing: bool = True,
-        snapshot_hz: float = 20.0,
+        snapshot_hz: float = 10.0,  # the viewer passes its render rate
         on_message: Optional[Callable[[str, str], None]] = None,
     ) -> None:
         self._sim = sim
