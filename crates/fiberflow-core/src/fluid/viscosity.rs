@@ -1080,11 +1080,9 @@ mod tests {
         }
     }
 
-    /// Whether the first sweeps run pipelined (one thread here: 8 slabs ≥ 4 per thread) or in full
-    /// passes (three threads: too few slabs per thread), `diffuse` gives bitwise the same field and
-    /// sweep count, also for a diffusion so weak that one sweep would meet the tolerance.
-    #[test]
-    fn the_solve_does_not_depend_on_whether_the_sweeps_are_pipelined() {
+    /// A 12 × 10 × 8 box with a sphere obstacle under `bc`: its grid, face masks and a smooth
+    /// velocity field to diffuse.
+    fn sphere_box(bc: &DomainBoundaries) -> (GridDims, FaceMasks, MacVelocity) {
         let dims = GridDims::new(12, 10, 8, 0.1);
         let flags = CellFlags::from_obstacles(
             dims,
@@ -1093,11 +1091,19 @@ mod tests {
                 radius: 0.2,
             }],
         );
-        let mut bc = DomainBoundaries::closed();
-        bc.set(Face::XMax, Boundary::Outflow);
-        let masks = FaceMasks::build(&flags, &bc);
         let mut u0 = MacVelocity::zeros(dims);
         u0.fill_with(|a, p| (7.0 * p[0] + a as f32).sin() * (4.0 * p[1]).cos() + p[2]);
+        (dims, FaceMasks::build(&flags, bc), u0)
+    }
+
+    /// Whether the first sweeps run pipelined (one thread here: 8 slabs ≥ 4 per thread) or in full
+    /// passes (three threads: too few slabs per thread), `diffuse` gives bitwise the same field and
+    /// sweep count, also for a diffusion so weak that one sweep would meet the tolerance.
+    #[test]
+    fn the_solve_does_not_depend_on_whether_the_sweeps_are_pipelined() {
+        let mut bc = DomainBoundaries::closed();
+        bc.set(Face::XMax, Boundary::Outflow);
+        let (dims, masks, u0) = sphere_box(&bc);
         let params = ViscosityParams::default();
         let run = |threads: usize, nu: f32| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -1118,14 +1124,6 @@ mod tests {
 
     #[test]
     fn both_solvers_meet_the_tolerance_on_the_true_residual() {
-        let dims = GridDims::new(12, 10, 8, 0.1);
-        let flags = CellFlags::from_obstacles(
-            dims,
-            &[Obstacle::Sphere {
-                center: [0.6, 0.5, 0.4],
-                radius: 0.2,
-            }],
-        );
         let mut bc = DomainBoundaries::closed();
         bc.set(
             Face::YMax,
@@ -1134,9 +1132,7 @@ mod tests {
             },
         );
         bc.set(Face::XMax, Boundary::Outflow);
-        let masks = FaceMasks::build(&flags, &bc);
-        let mut u0 = MacVelocity::zeros(dims);
-        u0.fill_with(|a, p| (7.0 * p[0] + a as f32).sin() * (4.0 * p[1]).cos() + p[2]);
+        let (dims, masks, u0) = sphere_box(&bc);
         for (nu, dt) in [(1e-4f32, 0.1f32), (0.5, 0.1)] {
             // α = 0.001 (Jacobi sweeps) and α = 5 (CG).
             let alpha = nu * dt / (dims.dx * dims.dx);
