@@ -27,12 +27,8 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import scene as scene_mod
-from .worker import PARAMETERS, SimWorker, Snapshot
+from .worker import DEFAULT_RENDER_HZ, PARAMETERS, SimWorker, Snapshot
 
-#: How often the page's scene is updated by default, per second. 10 Hz keeps the motion of fibers
-#: and tracers fluid to the eye; every update is decoded by each page, and in a browser on the
-#: simulation's own cores 20 Hz cost it about 6 points more of its speed (docs/viewer.md).
-DEFAULT_RENDER_HZ = 10.0
 #: Idle frame-rate choices of the Display panel ("auto": [`AUTO_IDLE_FPS`] on a software WebGL
 #: renderer, no cap on a GPU).
 IDLE_FPS_CHOICES = ("auto", "unlimited", "10", "5", "2", "1")

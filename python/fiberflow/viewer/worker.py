@@ -22,6 +22,11 @@ from typing import Any, Callable, Deque, Optional
 
 import numpy as np
 
+#: How often the page's scene is updated by default, per second. 10 Hz keeps the motion of fibers
+#: and tracers fluid to the eye; every update is decoded by each page, and in a browser on the
+#: simulation's own cores 20 Hz cost it about 6 points more of its speed (docs/viewer.md).
+DEFAULT_RENDER_HZ = 10.0
+
 # Parameters a user changes between steps (PYAPI.md); values are read back after each change.
 PARAMETERS: tuple[str, ...] = (
     "coupling_coefficient",
@@ -76,7 +81,7 @@ class SimWorker:
         *,
         scene_name: str,
         playing: bool = True,
-        snapshot_hz: float = 10.0,  # the viewer passes its render rate
+        snapshot_hz: float = DEFAULT_RENDER_HZ,
         on_message: Optional[Callable[[str, str], None]] = None,
     ) -> None:
         self._sim = sim

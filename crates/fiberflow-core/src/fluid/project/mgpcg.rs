@@ -109,6 +109,16 @@ struct Coarse {
     rows: Vec<f32>,
 }
 
+impl Coarse {
+    /// The coarse-grid correction: the V-cycle on this level's `b` from zero ([`vcycle_piped`],
+    /// `nu` pairs here and below), into the first `cells` values of `xr` (the rest its scratch).
+    fn correct(&mut self, below: &mut [Coarse], nu: usize) {
+        let cells = self.level.cells();
+        let (cx, scratch) = self.xr.split_at_mut(cells);
+        vcycle_piped(&self.level, &self.b, cx, &mut scratch[..cells], below, nu, nu, false);
+    }
+}
+
 /// The coarse levels below a fine level.
 #[derive(Debug, Clone)]
 pub(crate) struct Hierarchy {
@@ -194,22 +204,12 @@ fn vcycle_piped(
     };
     fine_smoothing(level, b, scratch, First::Zero, &pre, restrict);
     combine_planes(axes, coarse, &next.xr, &mut next.b);
-    let (cx, cscratch) = next.xr.split_at_mut(cells);
-    vcycle_piped(
-        coarse,
-        &next.b,
-        cx,
-        &mut cscratch[..cells],
-        tail,
-        nu_below,
-        nu_below,
-        false,
-    );
+    next.correct(tail, nu_below);
     let prolong = First::Prolong {
-        axes,
-        coarse,
+        axes: &next.axes,
+        coarse: &next.level,
         x: scratch,
-        xc: cx,
+        xc: &next.xr[..cells],
     };
     fine_smoothing(
         level,
@@ -327,18 +327,8 @@ fn vcycle(
                 level.sweep_pair(x, b, true, 1.0);
             }
             residual_restrict(&next.axes, level, x, b, &next.level, &mut next.xr, &mut next.b);
-            let cells = next.level.cells();
-            let (cx, cscratch) = next.xr.split_at_mut(cells);
-            vcycle_piped(
-                &next.level,
-                &next.b,
-                cx,
-                &mut cscratch[..cells],
-                tail,
-                nu_below,
-                nu_below,
-                false,
-            );
+            next.correct(tail, nu_below);
+            let cx = &next.xr[..next.level.cells()];
             prolong_add(&next.axes, level, cx, &next.level, &mut next.rows, x);
             // Post-smoothing: black then red, ν times; the last red half sweep takes x·b.
             for _ in 1..nu {
