@@ -30,9 +30,9 @@ particles = 5
 # (id, scene text, expected substrings of the message, expected line number or None)
 CASES = [
     ("toml-syntax", GOOD + "[fluid\nviscosity = 1e-6\n", ["TOML syntax error"], 8),
-    ("unknown-key", GOOD + "[fluid]\nviscosty = 1e-6\n", ["fluid.viscosty", "unknown field"], 9),
-    ("wrong-type", GOOD + "[fluid]\ndensity = \"heavy\"\n", ["fluid.density", "invalid type"], 9),
-    ("missing-table", "[domain]\nsize = [1.0, 1.0, 1.0]\nresolution = [8, 8, 8]\n", ["missing field `time`"], None),
+    ("unknown-key", GOOD + "[fluid]\nviscosty = 1e-6\n", ["fluid.viscosty", "unknown key; did you mean `viscosity`?"], 9),
+    ("wrong-type", GOOD + "[fluid]\ndensity = \"heavy\"\n", ["fluid.density", "expected a number, got the string \"heavy\""], 9),
+    ("missing-table", "[domain]\nsize = [1.0, 1.0, 1.0]\nresolution = [8, 8, 8]\n", ["missing required key `time`"], None),
     ("negative-dx", "[domain]\nsize = [0.08, 0.08, 0.08]\ndx = -0.01\n[time]\ndt = 0.01\nend = 1.0\n",
      ["domain.dx", "> 0"], 3),
     ("zero-dt", GOOD.replace("dt = 0.01", "dt = 0.0"), ["time.dt", "> 0"], 6),
@@ -54,7 +54,7 @@ CASES = [
      ["boundaries.x_max", "inflow on a periodic axis"], 10),
     ("obstacle-fills-domain", GOOD + "[[obstacles]]\ntype = \"box\"\nmin = [-1.0, -1.0, -1.0]\nmax = [1.0, 1.0, 1.0]\n",
      ["obstacles", "fill the whole domain"], 8),
-    ("unknown-boundary-type", GOOD + "[boundaries]\ny_max = { type = \"lid\" }\n", ["boundaries.y_max", "unknown variant"], 9),
+    ("unknown-boundary-type", GOOD + "[boundaries]\ny_max = { type = \"lid\" }\n", ["boundaries.y_max.type", "unknown value \"lid\"; expected one of"], 9),
     ("disk-without-radius", GOOD + "[boundaries]\nx_min = { type = \"inflow\", speed = 0.1, profile = \"disk\", center = [0.0, 0.04, 0.04] }\n",
      ["boundaries.x_min.profile", "radius"], 9),
     ("sor-omega-out-of-range", GOOD + "[solver]\nsor_omega = 2.5\n", ["solver.sor_omega", "(0, 2)"], 9),

@@ -143,6 +143,19 @@ pub fn parse_toml(text: &str, source: &str) -> Result<Scene, SceneError> {
     serde_path_to_error::deserialize::<_, Scene>(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
+        // serde's path stops at tables chosen by `type`: find the key itself below it.
+        let found = text.parse::<toml::Table>().ok().and_then(|doc| {
+            let schema: serde_json::Value = serde_json::from_str(&schema_json()).ok()?;
+            format::errors::first_problem(&schema, &toml::Value::Table(doc), &parse_path(&path))
+        });
+        if let Some(p) = found {
+            return SceneError {
+                source: source.to_string(),
+                line: locate::line_of(text, &p.path).or_else(|| inner.span().map(|s| locate::line_col(text, s.start))),
+                key: path_string(&p.path),
+                message: p.message,
+            };
+        }
         let line = inner
             .span()
             .map(|s| locate::line_col(text, s.start))
@@ -150,7 +163,7 @@ pub fn parse_toml(text: &str, source: &str) -> Result<Scene, SceneError> {
         SceneError {
             source: source.to_string(),
             line,
-            message: inner.message().to_string(),
+            message: format::errors::plain(inner.message()),
             key: if path == "." { String::new() } else { path },
         }
     })
@@ -162,11 +175,26 @@ pub fn parse_json(text: &str, source: &str) -> Result<Scene, SceneError> {
     serde_path_to_error::deserialize::<_, Scene>(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
+        let found = serde_json::from_str::<serde_json::Value>(text)
+            .ok()
+            .and_then(|doc| toml::Value::try_from(doc).ok())
+            .and_then(|doc| {
+                let schema: serde_json::Value = serde_json::from_str(&schema_json()).ok()?;
+                format::errors::first_problem(&schema, &doc, &parse_path(&path))
+            });
+        if let Some(p) = found {
+            return SceneError {
+                source: source.to_string(),
+                line: None,
+                key: path_string(&p.path),
+                message: p.message,
+            };
+        }
         SceneError {
             source: source.to_string(),
             line: None,
             key: if path == "." { String::new() } else { path },
-            message: json_message(text, &inner),
+            message: format::errors::plain(&json_message(text, &inner)),
         }
     })
 }
@@ -220,9 +248,11 @@ pub fn default_name(source: &str) -> &str {
     }
 }
 
-/// The JSON Schema (draft 7) of the scene format, pretty-printed.
+/// The JSON Schema (draft 7) of the scene format with its numeric ranges, pretty-printed.
 pub fn schema_json() -> String {
-    let schema = schemars::schema_for!(Scene);
+    let mut schema = serde_json::to_value(schemars::schema_for!(Scene)).expect("schema serializes");
+    let unmatched = format::ranges::apply(&mut schema);
+    debug_assert!(unmatched.is_empty(), "ranges without a property: {unmatched:?}");
     serde_json::to_string_pretty(&schema).expect("schema serializes")
 }
 

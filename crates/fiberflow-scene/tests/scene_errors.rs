@@ -139,3 +139,60 @@ fn nan_in_a_dict_scene_names_the_key_and_no_json_position() {
     let e = load_json(json, "<dict>").unwrap_err().to_string();
     assert!(e.contains("fsp") && !e.contains("column"), "{e}");
 }
+
+const KELP: &str = "[domain]\nsize = [0.1, 0.1, 0.1]\nresolution = [8, 8, 8]\n[time]\ndt = 0.01\nend = 1.0\n\
+[[fibers]]\ntype = \"grid\"\nroot_min = [0.02, 0.02, 0.0]\nroot_max = [0.08, 0.08, 0.0]\ncount = [3, 3]\n\
+direction = [0.0, 0.0, 1.0]\nlength = 0.04\nparticles = 5\n[fibers.material]\nradius = 2e-4\nbending_stiffness = 1e-7\n";
+
+#[test]
+fn a_misspelt_key_in_a_fiber_material_is_named_in_full_at_its_own_line() {
+    let e = error_of(&KELP.replace("bending_stiffness", "bendng_stiffness"));
+    assert_eq!(
+        e,
+        "s.toml:17:1: fibers[0].material.bendng_stiffness: unknown key; did you mean `bending_stiffness`?"
+    );
+}
+
+#[test]
+fn a_list_of_the_wrong_length_names_its_key_and_both_lengths() {
+    let e = error_of(&KELP.replace("count = [3, 3]", "count = [5, 5, 5]"));
+    assert_eq!(e, "s.toml:11:1: fibers[0].count: expected 2 values, got 3");
+}
+
+#[test]
+fn a_wrong_type_is_said_in_plain_words() {
+    let e = error_of(&KELP.replace("radius = 2e-4", "radius = \"water\""));
+    assert_eq!(
+        e,
+        "s.toml:16:1: fibers[0].material.radius: expected a number, got the string \"water\""
+    );
+    let e = error_of(&format!("{BOX}[fluid]\nviscosity = \"water\"\n"));
+    assert_eq!(
+        e,
+        "s.toml:8:1: fluid.viscosity: expected a number, got the string \"water\""
+    );
+}
+
+#[test]
+fn errors_inside_a_drive_of_a_fiber_reach_the_drive_key() {
+    let text = format!(
+        "{}drive = [{{ type = \"sinusoid\", amplitude = [0.0, 0.01, 0.0], frequncy = 2.0 }}]\n",
+        KELP.split("[fibers.material]").next().unwrap()
+    );
+    let e = error_of(&text);
+    assert_eq!(
+        e,
+        "s.toml:15:61: fibers[0].drive[0].frequncy: unknown key; did you mean `frequency`?"
+    );
+    let e = error_of(&KELP.replace("type = \"grid\"", "type = \"gird\""));
+    assert!(
+        e.starts_with("s.toml:8:") && e.contains("fibers[0].type: unknown value \"gird\"; expected one of explicit,"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_missing_key_of_a_fiber_is_named_with_the_fiber() {
+    let e = error_of(&KELP.replace("length = 0.04\n", ""));
+    assert_eq!(e, "s.toml:7:1: fibers[0]: missing required key `length`");
+}

@@ -4,7 +4,9 @@
 //! The doc comments here are the descriptions in the generated JSON Schema (`fiberflow schema`)
 //! and are mirrored in `docs/scenes.md`. All quantities are SI (metres, seconds, kilograms).
 
+pub(crate) mod errors;
 mod fibers;
+pub(crate) mod ranges;
 
 use fibers::d_true;
 pub use fibers::*;
@@ -15,7 +17,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
-    /// Name and description (shown by `fiberflow list`/`info`).
+    /// Name and description (shown by `fiberflow list` and `fiberflow info`).
     #[serde(default)]
     pub scene: Meta,
     /// The simulation box and its grid.
@@ -94,7 +96,7 @@ pub struct Fluid {
     pub viscosity: f64,
     /// Uniform body acceleration on the fluid (m/s²), e.g. a driving pressure gradient. Default [0, 0, 0].
     /// Gravity on a fluid of uniform density is balanced by hydrostatic pressure, so leave it 0
-    /// unless a net force is meant; fibers take gravity from `coupling.gravity`.
+    /// unless a net force is meant; fibers take gravity from `fiber_dynamics.gravity`.
     #[serde(default)]
     pub body_acceleration: [f64; 3],
     /// An oscillating body acceleration added to `body_acceleration`: `amplitude·sin(2π·t/period)`.
