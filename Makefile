@@ -45,8 +45,9 @@ lint-py: setup-py
 lint-py-crate: setup-py
 	PYO3_PYTHON=$(VENV_ABS)/bin/python cargo clippy --release -p fiberflow-py --no-deps -- -D warnings
 
-# Hook for system packages the tests need (the viewer's apt chromium): extend this target.
+# Hook for system packages the tests need (the viewer's apt chromium, ParaView's pvpython): extend this target.
 setup-system:
+	bash python/tests/setup_paraview.sh
 ifneq ($(VIEWER_SETUP),)
 	bash $(VIEWER_SETUP)
 else

@@ -128,7 +128,7 @@ class Simulation:
     def summary(self) -> dict[str, Any]: ...
     @property
     def time(self) -> float:
-        """Simulated time (s)."""
+        """Simulated time (s), the shortest decimal of its float32 value (0.24, not 0.2399999946)."""
     @property
     def step_count(self) -> int: ...
     dt: float

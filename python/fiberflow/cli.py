@@ -248,9 +248,24 @@ def cmd_info(a: argparse.Namespace) -> int:
         export = per_frame * frames
         print(f"  export      ≈ {per_frame:.2f} s per frame ({what}) × {frames} frames ≈ {export:.1f} s; "
               f"run ≈ {stepping:.1f} s stepping + {export:.1f} s export = {stepping + export:.1f} s")
-    print(f"  last step   pressure {d['pressure_iterations']} it (residual {d['pressure_residual']:.1e}), "
+    print(f"  last step   pressure {d['pressure_iterations']} it ({_pressure_stop(d, sim.pressure_tolerance)}), "
           f"max |div u| {d['max_divergence']:.2e} 1/s, CFL {d['cfl']:.2f}, KE {d['kinetic_energy']:.3e} J")
+    from .runner import cfl_warning
+
+    if (warning := cfl_warning(sim)) and not float(sim.scene.get("solver", {}).get("max_cfl", 0.0)) > 0.0:
+        print(f"fiberflow: warning: {p}: {warning}", file=sys.stderr)
     return EXIT_OK
+
+
+def _pressure_stop(d: dict[str, Any], tolerance: float) -> str:
+    """Why the pressure solve stopped: the tolerance asked for, the float32 round-off floor (a
+    target above the tolerance), or the iteration cap."""
+    residual = f"residual {d['pressure_residual']:.1e}"
+    if not d["pressure_converged"]:
+        return f"not converged: {residual} at the iteration cap"
+    if d["pressure_target"] > tolerance * (1 + 1e-6):
+        return f"stopped at the float32 round-off floor: {residual}"
+    return f"converged: {residual} ≤ {tolerance:.0e}"
 
 
 def _export_seconds_per_frame(sim: Any) -> tuple[float, str]:

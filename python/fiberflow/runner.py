@@ -406,9 +406,13 @@ def _run(intr: _Interrupt, scene: str, *, frames: int | None, out: str | None, f
         if k % spf == 0 and k // spf not in recorder.times:  # stopped before this frame was written
             recorder.capture(k // spf)
         intr.soft = True
+        substeps = float(sim.scene.get("solver", {}).get("max_cfl", 0.0)) > 0.0
         while sim.step_count < total_steps:
             sim.step(1)
             steps_this_run += 1
+            if not substeps and (warning := cfl_warning(sim)):
+                (bar.write if bar is not None else print)(f"fiberflow: warning: {warning}", file=stream)
+                substeps = True  # said once
             k = int(sim.step_count)
             if k % spf == 0:
                 recorder.capture(k // spf)
@@ -449,6 +453,18 @@ def _run(intr: _Interrupt, scene: str, *, frames: int | None, out: str | None, f
         intr.soft = False
         if bar is not None:
             bar.close()
+
+
+def cfl_warning(sim: Simulation) -> str | None:
+    """The warning for a step that moved the flow more than one cell (CFL > 1) without substeps.
+
+    Semi-Lagrangian advection stays stable there but loses accuracy; ``solver.max_cfl = 1``
+    splits such steps into substeps instead."""
+    cfl = float(sim.diagnostics()["cfl"])
+    if not cfl > 1.0:
+        return None
+    return (f"CFL {cfl:.2f} > 1 at t = {sim.time:g} s: the flow crosses more than one cell per step; "
+            "lower time.dt or set solver.max_cfl = 1 to substep")
 
 
 def _version() -> str:

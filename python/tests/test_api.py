@@ -342,3 +342,14 @@ def test_velocity_at_and_add_force_refuse_non_finite_points():
         with pytest.raises(ValueError, match="must be finite"):
             fl.add_force([p], [[1e-3, 0.0, 0.0]])
     assert fl.velocity_at([[0.02, 0.02, 0.02]]).shape == (1, 3)
+
+
+def test_float32_values_reach_python_as_their_shortest_decimal():
+    # 0.005 and 0.24 are not float32 numbers: the nearest are 0.004999999888 and 0.2399999946.
+    sim = fiberflow.Simulation(tiny_box(domain={"size": [0.04, 0.04, 0.04], "resolution": [8, 8, 8]},
+                                        time={"dt": 0.01, "end": 0.3}))
+    sim.step(24)
+    assert repr(sim.domain["dx"]) == "0.005" and sim.summary()["dx"] == 0.005
+    assert repr(sim.time) == str(np.float32(sim.time)) == repr(sim.diagnostics()["time"]) == "0.24"
+    assert abs(sim.time - 0.24) < 1e-6 and np.float32(sim.time) == np.float32(0.24)
+    assert sim.domain["size"] == (0.04, 0.04, 0.04)

@@ -144,3 +144,43 @@ def test_console_script_entry_point_runs() -> None:
     exe = Path(sys.executable).with_name("fiberflow")
     r = subprocess.run([str(exe), "--version"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and r.stdout.startswith("fiberflow ")
+
+
+FAST_INFLOW = """[domain]
+size = [0.08, 0.08, 0.08]
+resolution = [8, 8, 8]
+[boundaries]
+x_min = { type = "inflow", speed = 1.0 }
+x_max = { type = "outflow" }
+[time]
+dt = 0.05
+end = 0.2
+fps = 10
+[output]
+formats = ["npz"]
+"""
+
+
+def test_a_run_above_cfl_1_warns_once_and_substepping_silences_it(tmp_path: Path) -> None:
+    import io
+
+    from fiberflow.runner import run
+
+    # 1 m/s through cells of 1 cm with dt = 0.05 s: CFL 5
+    for max_cfl, warnings in [(0.0, 1), (1.0, 0)]:
+        scene = tmp_path / f"inflow{max_cfl}.toml"
+        scene.write_text(FAST_INFLOW + f"[solver]\nmax_cfl = {max_cfl}\n")
+        err = io.StringIO()
+        run(str(scene), out=str(tmp_path / f"run{max_cfl}"), progress=False, stream=err)
+        lines = [x for x in err.getvalue().splitlines() if "CFL" in x]
+        assert len(lines) == warnings, err.getvalue()
+        if warnings:
+            cfl = float(re.search(r"CFL (\d+\.\d+) > 1", lines[0]).group(1))  # type: ignore[union-attr]
+            assert cfl > 1.0 and "solver.max_cfl = 1" in lines[0]
+
+
+def test_info_says_why_the_pressure_solve_stopped(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["info", "cavity", "--steps", "2", "--warmup", "1"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if "last step" in x)
+    assert re.search(r"pressure \d+ it \((converged: residual \S+ ≤ 1e-05|stopped at the float32 round-off "
+                     r"floor: residual \S+|not converged: residual \S+ at the iteration cap)\)", line), line

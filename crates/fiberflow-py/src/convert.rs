@@ -11,9 +11,14 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use pythonize::pythonize;
 
+/// An `f32` as the Python float of its shortest round-tripping decimal (0.1, not 0.10000000149).
+pub fn decimal(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(x as f64)
+}
+
 /// An `f32` triple as Python floats.
 pub fn t3(v: [f32; 3]) -> (f64, f64, f64) {
-    (v[0] as f64, v[1] as f64, v[2] as f64)
+    (decimal(v[0]), decimal(v[1]), decimal(v[2]))
 }
 
 /// A core-layout field of `shape` as a C-ordered float32 array indexed `[i, j, k]`.
@@ -40,7 +45,7 @@ pub fn summary(py: Python<'_>, b: &Built) -> PyResult<PyObject> {
     d.set_item("name", &b.name)?;
     d.set_item("description", &b.description)?;
     d.set_item("resolution", (g.n[0], g.n[1], g.n[2]))?;
-    d.set_item("dx", g.dx as f64)?;
+    d.set_item("dx", decimal(g.dx))?;
     d.set_item("size", t3(g.extent()))?;
     d.set_item("cells", g.cells())?;
     for (k, v) in [("dt", b.dt), ("end", b.end), ("fps", b.fps)] {
@@ -71,17 +76,17 @@ pub fn boundaries<'py>(py: Python<'py>, faces: &[Boundary; 6]) -> PyResult<Bound
             Boundary::NoSlip => BoundarySpec::NoSlip,
             Boundary::FreeSlip => BoundarySpec::FreeSlip,
             Boundary::MovingWall { velocity } => BoundarySpec::MovingWall {
-                velocity: velocity.map(f64::from),
+                velocity: velocity.map(decimal),
             },
             Boundary::Inflow { speed, ref profile } => {
                 let (profile, center, radius) = match *profile {
                     InflowProfile::Uniform => (ProfileKind::Uniform, None, None),
                     InflowProfile::Parabolic => (ProfileKind::Parabolic, None, None),
                     InflowProfile::Disk { center, radius } => {
-                        (ProfileKind::Disk, Some(center.map(f64::from)), Some(radius as f64))
+                        (ProfileKind::Disk, Some(center.map(decimal)), Some(decimal(radius)))
                     }
                 };
-                let speed = speed as f64;
+                let speed = decimal(speed);
                 BoundarySpec::Inflow {
                     speed,
                     profile,
@@ -103,12 +108,12 @@ pub fn obstacles<'py>(py: Python<'py>, obstacles: &[Obstacle]) -> PyResult<Bound
         .iter()
         .map(|o| match *o {
             Obstacle::Box { min, max } => ObstacleSpec::Box {
-                min: min.map(f64::from),
-                max: max.map(f64::from),
+                min: min.map(decimal),
+                max: max.map(decimal),
             },
             Obstacle::Sphere { center, radius } => ObstacleSpec::Sphere {
-                center: center.map(f64::from),
-                radius: radius as f64,
+                center: center.map(decimal),
+                radius: decimal(radius),
             },
         })
         .collect();
@@ -130,9 +135,9 @@ pub fn diagnostics<'py>(py: Python<'py>, core: &CoreSim, wall_s: f64) -> PyResul
             d.set_item(format!("{prefix}{k}"), v)?;
         }
     }
-    d.set_item("time", core.state.time)?;
+    d.set_item("time", decimal(core.state.time as f32))?;
     d.set_item("step", core.state.step)?;
-    d.set_item("fiber_max_strain", core.state.fibers.max_strain() as f64)?;
+    d.set_item("fiber_max_strain", decimal(core.state.fibers.max_strain()))?;
     let st = PyDict::new(py);
     for (name, s) in &core.timers.last {
         st.set_item(*name, s * 1e3)?;

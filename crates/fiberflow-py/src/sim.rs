@@ -255,8 +255,8 @@ properties! { Simulation, |this, b, py| Ok::<_, PyErr>(&this.built);
 }
 
 properties! { Simulation, |this, s, py| this.lock();
-    /// Simulated time (s).
-    time: s.sim.state.time;
+    /// Simulated time (s), the shortest decimal of its float32 value (0.24, not 0.2399999946).
+    time: convert::decimal(s.sim.state.time as f32);
     /// Steps taken.
     step_count: s.sim.state.step;
     /// Time step (s): > 0 and representable in float32.
@@ -274,7 +274,7 @@ properties! { Simulation, |this, s, py| this.lock();
         let (g, d) = (s.sim.params.grid, PyDict::new(py));
         d.set_item("size", convert::t3(g.extent()))?;
         d.set_item("resolution", (g.n[0], g.n[1], g.n[2]))?;
-        d.set_item("dx", g.dx as f64)?;
+        d.set_item("dx", convert::decimal(g.dx))?;
         d
     };
     /// `dict(face name -> dict(type=..., ...))` for the six faces.
@@ -282,7 +282,7 @@ properties! { Simulation, |this, s, py| this.lock();
     /// `[dict(type="box", min, max) | dict(type="sphere", center, radius)]`.
     obstacles: convert::obstacles(py, &s.sim.params.obstacles)?;
     /// Kinematic viscosity ν (m²/s), ≥ 0.
-    viscosity: s.sim.params.fluid.viscosity as f64
+    viscosity: convert::decimal(s.sim.params.fluid.viscosity)
         => set_viscosity(nu: f64) s.sim.set_viscosity(nu).map_err(sim_err);
     /// Relative residual tolerance of the pressure solve, in (0, 1).
     pressure_tolerance: s.sim.params.fluid.pressure.tolerance
@@ -301,18 +301,18 @@ properties! { Simulation, |this, s, py| this.lock();
     };
     /// Largest |speed| (m/s) over the inflow faces; setting it scales every inflow face (signs
     /// kept). None when the scene has no inflow.
-    inflow_speed: s.sim.inflow_speed().map(f64::from)
+    inflow_speed: s.sim.inflow_speed().map(convert::decimal)
         => set_inflow_speed(speed: f64) s.sim.set_inflow_speed(speed).map_err(sim_err);
     /// Drag coefficient c (kg/s per particle) of the fiber–fluid coupling: the constant-law c of
     /// the first fiber, or for slender-body fibers the equivalent normal drag per particle ξ⊥·ℓ;
     /// setting it puts every fiber on the constant law with that c. None without fibers.
     coupling_coefficient: {
         let (f, fl) = (&s.sim.state.fibers, &s.sim.params.fluid);
-        (f.fiber_count() > 0).then(|| f.drag_coefficient(0, fl.density * fl.viscosity) as f64)
+        (f.fiber_count() > 0).then(|| convert::decimal(f.drag_coefficient(0, fl.density * fl.viscosity)))
     } => set_coupling_coefficient(c: f64) s.sim.set_uniform_drag(c).map_err(sim_err);
     /// Bending stiffness EI (N·m²) of the first fiber; setting it sets every fiber's. None
     /// without fibers.
-    fiber_stiffness: s.sim.state.fibers.materials.first().map(|m| m.bending_stiffness as f64)
+    fiber_stiffness: s.sim.state.fibers.materials.first().map(|m| convert::decimal(m.bending_stiffness))
         => set_fiber_stiffness(ei: f64) s.sim.set_bending_stiffness(ei).map_err(sim_err);
     /// Number of tracer markers; setting it reseeds them all.
     tracer_count: s.sim.params.tracers.count => set_tracer_count(n: i64) match usize::try_from(n) {
