@@ -64,7 +64,7 @@ fn main() {
         for s in 0..8 {
             step_uncoupled(&mut fibers, &mut ws, &params, &env, s as f64 * dt, dt as f32).unwrap();
             let t0 = Instant::now();
-            let st = resolve(&mut fibers, &ws, &params.contact, &env, dt as f32, &mut cws);
+            let st = resolve(&mut fibers, &ws, &params, &env, dt as f32, &mut cws);
             times.push(t0.elapsed().as_secs_f64());
             contacts = st.contacts;
         }

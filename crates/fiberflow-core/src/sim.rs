@@ -314,8 +314,8 @@ impl Simulation {
             .map_err(|detail| diverged("fiber_integrate", step, detail))?;
         if p.fibers.contact.enabled {
             let c = timers.time("contact", || {
-                let (cp, wf, wc) = (&p.fibers.contact, &ws.fibers, &mut ws.contact);
-                crate::fibers::contact::resolve(fibers, wf, cp, &env, dt, wc)
+                let (wf, wc) = (&ws.fibers, &mut ws.contact);
+                crate::fibers::contact::resolve(fibers, wf, &p.fibers, &env, dt, wc)
             });
             (diag.contacts, diag.max_penetration) = (c.contacts, c.max_penetration as f64);
         }

@@ -293,7 +293,7 @@ impl FiberParams {
 }
 
 impl ContactParams {
-    /// Friction coefficients and thickness ≥ 0; exclusion, iterations and substeps 1 to 1000.
+    /// Friction coefficients and thickness ≥ 0; exclusion, iterations, substeps and passes 1 to 1000.
     pub fn validate(&self) -> Checked {
         non_negative("friction", self.friction)?;
         for (i, &mu) in self.obstacle_friction.iter().enumerate() {
@@ -305,6 +305,7 @@ impl ContactParams {
             ("exclusion", self.exclusion),
             ("iterations", self.iterations),
             ("max_substeps", self.max_substeps),
+            ("passes", self.passes),
         ] {
             if !(1..=1000).contains(&v) {
                 return Err(ParamError::new(name, format!("must be 1 to 1000 (got {v})")));

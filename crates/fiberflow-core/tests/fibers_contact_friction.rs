@@ -44,7 +44,7 @@ fn slide(theta: f32, mu: f32, t: f32) -> (f32, f32) {
     let x0 = fibers.pos.iter().map(|p| p[0]).sum::<f32>() / 11.0;
     for s in 0..(t / dt).round() as usize {
         step_uncoupled(&mut fibers, &mut ws, &params, &FLOOR, s as f64 * dt as f64, dt).unwrap();
-        resolve(&mut fibers, &ws, &params.contact, &FLOOR, dt, &mut cws);
+        resolve(&mut fibers, &ws, &params, &FLOOR, dt, &mut cws);
     }
     let x1 = fibers.pos.iter().map(|p| p[0]).sum::<f32>() / 11.0;
     let lift = fibers.pos.iter().map(|p| (p[1] - r).abs()).fold(0.0, f32::max);

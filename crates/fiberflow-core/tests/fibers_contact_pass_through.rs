@@ -70,7 +70,7 @@ fn drop_rope(contact: bool) -> (f32, f32) {
     for s in 0..400 {
         step_uncoupled(&mut fibers, &mut ws, &params, &OPEN, s as f64 * dt as f64, dt).unwrap();
         if contact {
-            resolve(&mut fibers, &ws, &params.contact, &OPEN, dt, &mut cws);
+            resolve(&mut fibers, &ws, &params, &OPEN, dt, &mut cws);
         }
         min_d = min_d.min(centreline_distance(&fibers));
     }

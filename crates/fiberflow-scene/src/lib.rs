@@ -331,6 +331,7 @@ mod tests {
             "coupling",
             "fiber_dynamics",
             "fibers",
+            "contact",
             "tracers",
             "time",
             "output",

@@ -113,6 +113,36 @@ impl Banded {
             b[i] = s / self.a[i * W];
         }
     }
+    /// The entries of `A⁻¹` within the band, after [`Banded::factor`], into `z` (same layout as the
+    /// band: `z[r·(B+1) + (r − c)]` holds `(A⁻¹)(r, c)`, `0 ≤ r − c ≤ B`). Takahashi's recursion
+    /// (Takahashi, Fagan & Chen 1973) on `A = L Lᵀ`, from the last column back:
+    /// `Z_ij = −(1/L_jj) Σ_{k>j} L_kj Z_ik` for `i > j`, `Z_jj = 1/L_jj² − (1/L_jj) Σ_{k>j} L_kj Z_kj`,
+    /// with `k` within the band; O(N·B²).
+    pub fn inverse_band(&self, z: &mut Vec<f64>) {
+        let n = self.n;
+        z.clear();
+        z.resize(n * W, 0.0);
+        let zget = |z: &[f64], r: usize, c: usize| {
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            z[r * W + (r - c)]
+        };
+        for j in (0..n).rev() {
+            let ljj = self.a[j * W];
+            let hi = (j + B).min(n - 1);
+            for i in (j + 1..=hi).rev() {
+                let mut s = 0.0;
+                for k in j + 1..=hi {
+                    s += self.a[k * W + (k - j)] * zget(z, i, k);
+                }
+                z[i * W + (i - j)] = -s / ljj;
+            }
+            let mut s = 0.0;
+            for k in j + 1..=hi {
+                s += self.a[k * W + (k - j)] * z[k * W + (k - j)];
+            }
+            z[j * W] = 1.0 / (ljj * ljj) - s / ljj;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -136,6 +166,31 @@ mod tests {
         m.solve(&mut y);
         for i in 0..n {
             assert!((y[i] - x[i]).abs() < 1e-12, "{i}: {} vs {}", y[i], x[i]);
+        }
+    }
+
+    #[test]
+    fn inverse_band_matches_the_columns_of_the_solved_identity() {
+        let n = 27;
+        let mut m = Banded::default();
+        m.reset(n);
+        for r in 0..n {
+            m.add_lower(r, r, 4.0 + (r as f64 * 0.7).cos());
+            for k in 1..=B.min(r) {
+                m.add_lower(r, r - k, 0.4 / (k as f64 + (r as f64 * 0.3).sin().abs()));
+            }
+        }
+        assert!(m.factor());
+        let mut z = Vec::new();
+        m.inverse_band(&mut z);
+        for c in 0..n {
+            let mut e = vec![0.0; n];
+            e[c] = 1.0;
+            m.solve(&mut e);
+            for r in c..(c + B + 1).min(n) {
+                let got = z[r * W + (r - c)];
+                assert!((got - e[r]).abs() < 1e-12, "({r}, {c}): {got} vs {}", e[r]);
+            }
         }
     }
 }

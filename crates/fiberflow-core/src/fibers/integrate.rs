@@ -102,42 +102,35 @@ fn outer(d: [f64; 3], s: f64) -> [[f64; 3]; 3] {
     m
 }
 
-#[allow(clippy::too_many_arguments)]
-fn implicit_euler(
+/// The implicit step's matrix `M + dt·C + dt²·H` of fiber `f`, linearized at its positions `x`
+/// (see the module doc), into `m_out`. The contact stage passes its impulses through the same matrix.
+pub(crate) fn assemble(
     fib: &FiberSet,
     ws: &FiberWorkspace,
     f: usize,
-    x: &mut [[f32; 3]],
-    v: &mut [[f32; 3]],
-    cons: &[Constraint],
-    params: &FiberParams,
-    time: f64,
+    x: &[[f32; 3]],
+    penalty_stiffness: f32,
     dt: f32,
-    s: &mut Scratch,
-) -> Option<String> {
+    m_out: &mut Banded,
+) {
     let r = fib.fiber_range(f);
     let n = r.len();
     let mat = &fib.materials[f];
     let mass = &fib.mass[r.clone()];
     let rest = &fib.rest_length[r.clone()];
-    let force = &ws.force[r.clone()];
-    let imp = &ws.impulse[r.clone()];
     let contact = &ws.contact[r.clone()];
     let h = dt as f64;
-    s.m.reset(3 * n);
-    s.rhs.clear();
-    s.rhs.resize(3 * n, 0.0);
+    m_out.reset(3 * n);
     for i in 0..n {
         let m = mass[i] as f64;
         for a in 0..3 {
-            s.m.add_lower(3 * i + a, 3 * i + a, m);
-            s.rhs[3 * i + a] = m * v[i][a] as f64 + imp[i][a] as f64 + h * force[i][a] as f64;
+            m_out.add_lower(3 * i + a, 3 * i + a, m);
         }
         let c = contact[i];
         let cl = norm(c);
-        if cl > 0.0 && params.penalty_stiffness > 0.0 {
+        if cl > 0.0 && penalty_stiffness > 0.0 {
             let nh = [(c[0] / cl) as f64, (c[1] / cl) as f64, (c[2] / cl) as f64];
-            s.m.add_block(i, i, &outer(nh, h * h * m * params.penalty_stiffness as f64));
+            m_out.add_block(i, i, &outer(nh, h * h * m * penalty_stiffness as f64));
         }
     }
     let gamma = mat.stretch_damping as f64;
@@ -155,9 +148,9 @@ fn implicit_euler(
             row[a] += h * h * k * geo;
         }
         let neg = b.map(|row| row.map(|e| -e));
-        s.m.add_block(seg, seg, &b);
-        s.m.add_block(seg + 1, seg + 1, &b);
-        s.m.add_block(seg + 1, seg, &neg);
+        m_out.add_block(seg, seg, &b);
+        m_out.add_block(seg + 1, seg + 1, &b);
+        m_out.add_block(seg + 1, seg, &neg);
     }
     if mat.bending_stiffness > 0.0 {
         const CO: [f64; 3] = [1.0, -2.0, 1.0];
@@ -167,12 +160,42 @@ fn implicit_euler(
                 for q in 0..=p {
                     let e = kb * CO[p] * CO[q];
                     for a in 0..3 {
-                        s.m.add_lower(3 * (i - 1 + p) + a, 3 * (i - 1 + q) + a, e);
+                        m_out.add_lower(3 * (i - 1 + p) + a, 3 * (i - 1 + q) + a, e);
                     }
                 }
             }
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn implicit_euler(
+    fib: &FiberSet,
+    ws: &FiberWorkspace,
+    f: usize,
+    x: &mut [[f32; 3]],
+    v: &mut [[f32; 3]],
+    cons: &[Constraint],
+    params: &FiberParams,
+    time: f64,
+    dt: f32,
+    s: &mut Scratch,
+) -> Option<String> {
+    let r = fib.fiber_range(f);
+    let n = r.len();
+    let mass = &fib.mass[r.clone()];
+    let force = &ws.force[r.clone()];
+    let imp = &ws.impulse[r.clone()];
+    let h = dt as f64;
+    s.rhs.clear();
+    s.rhs.resize(3 * n, 0.0);
+    for i in 0..n {
+        let m = mass[i] as f64;
+        for a in 0..3 {
+            s.rhs[3 * i + a] = m * v[i][a] as f64 + imp[i][a] as f64 + h * force[i][a] as f64;
+        }
+    }
+    assemble(fib, ws, f, x, params.penalty_stiffness, dt, &mut s.m);
     // Prescribed particles: known velocity, eliminated symmetrically.
     let t1 = time + dt as f64;
     let mut targets: Vec<(usize, [f32; 3])> = Vec::with_capacity(cons.len());

@@ -21,7 +21,7 @@ pub mod limits;
 use crate::format::{Integrator, Output, Scene, TracerSourceKind, Tracers};
 use crate::{Invalid, Seg};
 use fiberflow_core::coupling::CouplingParams;
-use fiberflow_core::fibers::contact::ContactParams;
+use fiberflow_core::fibers::contact::{ContactParams, ContactResponse};
 use fiberflow_core::fibers::{FiberIntegrator, FiberParams, FiberSet};
 use fiberflow_core::forcing_schedule::BodyOscillation;
 use fiberflow_core::grid::{CellFlags, GridDims};
@@ -149,6 +149,11 @@ fn contact(c: &crate::format::Contact) -> ContactParams {
         exclusion: count(c.exclusion),
         iterations: count(c.iterations),
         max_substeps: count(c.max_substeps),
+        response: match c.response {
+            crate::format::ContactResponseKind::Implicit => ContactResponse::Implicit,
+            crate::format::ContactResponseKind::Projection => ContactResponse::Projection,
+        },
+        passes: count(c.passes),
     }
 }
 

@@ -593,7 +593,7 @@ impl Default for Output {
 }
 
 /// Fiber contact: capsule collisions between and within fibers, and Coulomb friction against the
-/// walls and obstacles, projected after each fiber step. Ranges are checked by the core.
+/// walls and obstacles, resolved after each fiber step. Ranges are checked by the core.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Contact {
@@ -622,6 +622,28 @@ pub struct Contact {
     /// Most contact substeps per step against tunnelling (1 to 1000). Default 16.
     #[serde(default = "d_contact_substeps")]
     pub max_substeps: i64,
+    /// How corrections act: `implicit` (impulses through the fiber's implicit solve; no elastic
+    /// energy stored in stiff fibers) or `projection` (positions moved directly). Default implicit.
+    #[serde(default)]
+    pub response: ContactResponseKind,
+    /// Detection–projection–response passes per step with the implicit response (1 to 1000). Default 4.
+    #[serde(default = "d_contact_passes")]
+    pub passes: i64,
+}
+
+/// How the contact corrections act on the fibers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactResponseKind {
+    /// As impulses through the implicit fiber solve.
+    #[default]
+    Implicit,
+    /// Positions moved by the projection, velocities by Δx/dt.
+    Projection,
+}
+
+fn d_contact_passes() -> i64 {
+    4
 }
 
 fn d_friction() -> f64 {
@@ -648,6 +670,8 @@ impl Default for Contact {
             exclusion: d_exclusion(),
             iterations: d_iterations(),
             max_substeps: d_contact_substeps(),
+            response: ContactResponseKind::default(),
+            passes: d_contact_passes(),
         }
     }
 }

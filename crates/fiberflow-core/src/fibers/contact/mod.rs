@@ -1,5 +1,6 @@
 //! The `contact` stage: fiber–fiber and self collision, and frictional contact with obstacles and
-//! the domain walls, resolved after `fiber_integrate` by projecting the new positions.
+//! the domain walls, resolved after `fiber_integrate` by projection, its impulses passed through
+//! the fibers' implicit solve.
 //!
 //! # Geometry
 //! Every segment is a capsule of its fiber's radius `r` ([`super::FiberMaterial::radius`]); two
@@ -11,14 +12,21 @@
 //! `(r + thickness/2)/sin(θ)` with `θ` the turning per segment. Particles touch a non-periodic domain
 //! wall or an obstacle (box, sphere) when their distance to it is below `r + thickness`.
 //!
-//! # Method (why projection)
+//! # Method: projection, with the impulses passed through the implicit solve
 //! The integrator's implicit solve is banded per fiber; contacts couple fibers arbitrarily, which
-//! a banded solve cannot hold. A position-based projection after it ([`response`]) is
-//! unconditionally stable at the fluid's time step for any fiber stiffness (it changes positions,
-//! not forces), needs no contact stiffness, and gives exact Coulomb friction at rest and in
-//! sliding. Constraints are projected by Gauss–Seidel in a fixed order (fiber pairs in increasing
-//! segment index, then particle–surface contacts), [`ContactParams::iterations`] sweeps; velocities
-//! are corrected by the position change over `dt`.
+//! a banded solve cannot hold. The stage therefore runs after it: a projection ([`response`])
+//! finds the contact impulses that remove the overlaps (Gauss–Seidel in a fixed order: fiber pairs
+//! in increasing segment index, then particle–surface contacts, [`ContactParams::iterations`]
+//! sweeps), with exact Coulomb friction at rest and in sliding and no contact stiffness to choose.
+//! How the impulses act is [`ContactParams::response`]:
+//! - [`ContactResponse::Implicit`] (default, with the implicit integrator): each fiber responds to
+//!   them through the implicit step's own matrix ([`implicit`]), as if they had been in the
+//!   backward-Euler right-hand side, so a stiff fiber moves as a whole instead of being bent at the
+//!   contact. [`ContactParams::passes`] passes of projection and response, then one projection of
+//!   the remainder with the particles' masses.
+//! - [`ContactResponse::Projection`]: positions moved by the projection with the particles' masses
+//!   as weights, velocities by `Δx/dt`. Cheapest; unconditionally stable, but it stores elastic
+//!   energy in stiff fibers (ω·dt ≫ 1), which the integrator then releases partly as motion.
 //!
 //! # Broad phase ([`broad_phase`])
 //! A uniform grid over swept capsule boxes, O(n), parallel and identical for any thread count; the
@@ -33,29 +41,35 @@
 //! can be missed. The broad phase is done once per step on the swept boxes.
 //!
 //! # Limits (measured by the tests)
-//! Penetration after the stage is the residual of a few Gauss–Seidel sweeps: below 5% of the radius
-//! for a fiber resting across another under gravity; deep stacks need more
-//! [`ContactParams::iterations`]. Obstacles are touched by particles, not whole segments: segments
-//! should be shorter than the obstacles' features. Energy: the projection moves the contact
-//! particles without the fiber's stiffness, so in stiff fibers (ω·dt ≫ 1 for the stretch and
-//! bending modes) it stores elastic energy that the implicit integrator afterwards dissipates, part
-//! of it first returned as kinetic energy: for two colliding default fibers the total mechanical
-//! energy peaked at up to ~100× the impact's kinetic energy at dt = 1 ms and below 1.5× at
-//! dt = 0.1 ms, and after the impact the kinetic energy of dense fibers rose above its initial
-//! value. Passing the contact impulses through the implicit solve would remove this. Cost: the
-//! projection is sequential; `benches/contact.rs` measured 0.49 µs per segment and step at 8k
-//! segments and 1.7 µs at 127k (best of 8 steps, 2 threads), short of linear scaling. The penalty force of `fiber_forces` still acts
-//! (inside `r`); set `penalty_stiffness = 0` to leave walls and obstacles to this stage alone.
+//! - Energy (`tests/fibers_contact_momentum.rs`, two free fibers colliding in vacuum): with the
+//!   implicit response the total mechanical energy never exceeded its initial value (to 1e-6),
+//!   for the default fibers and for fibers 10⁴× stiffer in bending and 100× in stretch, at
+//!   dt = 1 ms and 0.1 ms; with one pass instead of four the stiff pair peaked at 1.38×. With the
+//!   projection response it peaked at 13× at dt = 1 ms (default fibers).
+//! - Penetration is the residual of a few sweeps: below 5% of the radius for a fiber resting
+//!   across another under gravity; deep stacks need more [`ContactParams::iterations`]. A resting
+//!   contact with no margin flickers between touching and not (speeds ~4e-4 m/s); a `thickness`
+//!   of 10% of `r` and one implicit pass hold it below 1e-4 m/s, four passes leave ~1.8e-4 m/s.
+//! - A coiling rope piles on itself without coming closer than 0.95·2r with a margin of 0.1 r and
+//!   the default four sweeps (`tests/fibers_contact_self.rs`); without the margin it reached ~0.94.
+//! - Obstacles are touched by particles, not whole segments: segments should be shorter than the
+//!   obstacles' features.
+//! - Cost: the projection is sequential; `benches/contact.rs` reports µs per segment and step.
+//!
+//! The penalty force of `fiber_forces` still acts (inside `r`); set `penalty_stiffness = 0` to
+//! leave walls and obstacles to this stage alone.
 
 pub mod broad_phase;
 pub mod capsule;
+pub mod implicit;
 pub mod response;
 
 use super::forces::FiberEnvironment;
-use super::{FiberSet, FiberWorkspace};
+use super::{FiberIntegrator, FiberParams, FiberSet, FiberWorkspace};
 use broad_phase::{Aabb, BroadPhase};
+use implicit::ImplicitWorkspace;
 use rayon::prelude::*;
-use response::{project_pair, project_surface, Particles, Surface};
+use response::{project_pair, project_surface, Applied, Particles, Surface};
 use serde::{Deserialize, Serialize};
 
 /// Contact parameters (SI). Defaults: off, so a simulation without a `contact` table is unchanged.
@@ -79,6 +93,25 @@ pub struct ContactParams {
     pub iterations: u32,
     /// Largest number of contact substeps per step (see the module doc). Default 16.
     pub max_substeps: u32,
+    /// How the corrections reach the fibers (see the module doc). Default `Implicit`.
+    pub response: ContactResponse,
+    /// Detection–projection–response passes per step with the implicit response (≥ 1; the
+    /// projection response always takes one). Default 4.
+    pub passes: u32,
+}
+
+/// How the contact stage's corrections act on the fibers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactResponse {
+    /// As impulses through the implicit integrator's matrix ([`implicit`]): stiff fibers respond
+    /// as a whole and the stage does not store elastic energy. Falls back to `Projection` with
+    /// the symplectic integrator.
+    #[default]
+    Implicit,
+    /// Positions moved by the projection itself, velocities by `Δx/dt`: cheapest; stores elastic
+    /// energy in stiff fibers.
+    Projection,
 }
 
 impl Default for ContactParams {
@@ -92,6 +125,8 @@ impl Default for ContactParams {
             exclusion: 2,
             iterations: 4,
             max_substeps: 16,
+            response: ContactResponse::Implicit,
+            passes: 4,
         }
     }
 }
@@ -126,7 +161,18 @@ pub struct ContactWorkspace {
     cur: Vec<[f32; 3]>,
     prev: Vec<[f32; 3]>,
     delta: Vec<[f32; 3]>,
+    imp: Vec<[f32; 3]>,
+    applied: Vec<Applied>,
+    budget: Vec<f32>,
+    fiber_of: Vec<u32>,
+    root: Vec<u32>,
+    scale: Vec<f32>,
     inv_mass: Vec<f32>,
+    comp: Vec<[f32; 6]>,
+    next: Vec<[f32; 9]>,
+    use_next: bool,
+    active: Vec<bool>,
+    implicit: ImplicitWorkspace,
     radius: Vec<f32>,
     mu: Vec<f32>,
 }
@@ -134,11 +180,12 @@ pub struct ContactWorkspace {
 const PARTICLE_CHUNK: usize = 4096;
 
 /// The `contact` stage over a step of `dt`: `fibers.pos`/`vel` are the integrator's result and are
-/// corrected in place; `ws.constrained` marks the prescribed particles (never moved).
+/// corrected in place; `fws.constrained` marks the prescribed particles (never moved). The contact
+/// parameters are `params.contact`; the rest of `params` gives the implicit response its matrix.
 pub fn resolve(
     fibers: &mut FiberSet,
     fws: &FiberWorkspace,
-    params: &ContactParams,
+    params: &FiberParams,
     env: &FiberEnvironment,
     dt: f32,
     ws: &mut ContactWorkspace,
@@ -147,9 +194,172 @@ pub fn resolve(
     if n == 0 {
         return ContactStats::default();
     }
-    let th = params.thickness;
-    // Per-particle data.
+    let cp = &params.contact;
+    let th = cp.thickness;
+    prepare(fibers, fws, cp, dt, ws);
+    let travel = fibers
+        .pos
+        .iter()
+        .zip(&ws.start)
+        .map(|(x, s)| super::dist(*x, *s))
+        .fold(0.0f32, f32::max);
+    let r_min = ws.radius.iter().copied().fold(f32::INFINITY, f32::min) + 0.5 * th;
+    let substeps = ((travel / (0.5 * r_min)).ceil() as usize).clamp(1, cp.max_substeps as usize);
+    let slack = 0.5 * r_min;
+
+    // Broad phase over swept, inflated capsule boxes, once per step for every pass.
+    let (pos, start, radius) = (&fibers.pos, &ws.start, &ws.radius);
+    ws.boxes.clear();
+    ws.boxes.extend(ws.segments.iter().map(|s| {
+        let [a, b] = s.ends;
+        let pad = radius[a] + 0.5 * th + slack;
+        let pts = [pos[a], pos[b], start[a], start[b]];
+        Aabb {
+            lo: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min) - pad),
+            hi: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max) + pad),
+        }
+    }));
+    let segs = &ws.segments;
+    let (self_collision, exclusion) = (cp.self_collision, cp.exclusion);
+    let pairs = ws.broad.pairs(&ws.boxes, |i, j| {
+        let (s, t) = (&segs[i], &segs[j]);
+        s.fiber != t.fiber || (self_collision && s.local.abs_diff(t.local) > exclusion)
+    });
+    let surfaces = surface_candidates(pos, start, radius, env, th + slack);
+
+    ws.budget.clear();
+    ws.budget.resize(pairs.len() + surfaces.len(), 0.0);
+    let implicit = cp.response == ContactResponse::Implicit && params.integrator == FiberIntegrator::ImplicitEuler;
+    let passes = if implicit { cp.passes.max(1) } else { 1 };
+    ws.comp.clear();
+    ws.comp.extend(ws.inv_mass.iter().map(|&w| [w, w, w, 0.0, 0.0, 0.0]));
+    ws.use_next = false;
+    if implicit {
+        ws.active.clear();
+        ws.active.resize(fibers.fiber_count(), false);
+        for &(i, j) in &pairs {
+            ws.active[segs[i as usize].fiber as usize] = true;
+            ws.active[segs[j as usize].fiber as usize] = true;
+        }
+        for &(i, _) in &surfaces {
+            ws.active[ws.fiber_of[i as usize] as usize] = true;
+        }
+        ws.next.clear();
+        ws.next.resize(n, [0.0; 9]);
+        let (k, comp, next) = (params.penalty_stiffness, &mut ws.comp, &mut ws.next);
+        implicit::prepare(
+            fibers,
+            fws,
+            k,
+            dt,
+            &ws.inv_mass,
+            &ws.active,
+            &mut ws.implicit,
+            comp,
+            next,
+        );
+        ws.use_next = true;
+    }
+    let mut stats = ContactStats {
+        substeps,
+        ..Default::default()
+    };
+    // With the implicit response, a last pass projects what overlap is left directly.
+    let total = if implicit { passes + 1 } else { 1 };
+    for pass in 0..total {
+        let through_solve = implicit && pass < passes;
+        if implicit && pass == passes {
+            ws.comp.clear();
+            ws.comp.extend(ws.inv_mass.iter().map(|&w| [w, w, w, 0.0, 0.0, 0.0]));
+            ws.use_next = false;
+        }
+        let contacts = project(fibers, cp, env, &pairs, &surfaces, substeps, ws);
+        if pass == 0 {
+            stats.contacts = contacts;
+        }
+        if ws.imp.iter().all(|d| *d == [0.0; 3]) {
+            break;
+        }
+        let factors = through_solve.then_some(&ws.implicit);
+        implicit::respond(fibers, factors, &ws.inv_mass, &ws.imp, &mut ws.delta);
+        if through_solve {
+            limit_overshoot(&fibers.pos, ws);
+            // The unused friction budgets shrink with the impulses that earned them.
+            for (id, b) in ws.budget.iter_mut().enumerate() {
+                let i = match pairs.get(id) {
+                    Some(&(s, _)) => ws.segments[s as usize].ends[0],
+                    None => surfaces[id - pairs.len()].0 as usize,
+                };
+                *b *= ws.scale[ws.root[ws.fiber_of[i] as usize] as usize];
+            }
+        }
+        // The velocity change is taken from the response itself, not from the difference of two
+        // nearby positions, so that the momentum balance survives the f32 round-off of positions.
+        for i in 0..n {
+            let d = ws.delta[i];
+            if d != [0.0; 3] {
+                for a in 0..3 {
+                    fibers.vel[i][a] += d[a] / dt;
+                    fibers.pos[i][a] += d[a];
+                }
+            }
+        }
+    }
+    stats.max_penetration = max_penetration(&fibers.pos, &ws.radius, &ws.segments, &pairs, &surfaces, env);
+    stats
+}
+
+/// Scale the implicit response of each group of fibers joined by contacts (a common factor keeps
+/// their impulses equal and opposite) so that no constraint of the last sweep moves along its
+/// normal by more than the projection predicted: the per-particle compliances ignore the coupling
+/// of contacts through a fiber (many contacts along a stiff fiber move it as a whole, further than
+/// each alone would), and an overshoot would restitute energy.
+fn limit_overshoot(pos: &[[f32; 3]], ws: &mut ContactWorkspace) {
+    let nf = ws.fiber_of.last().map_or(0, |&f| f as usize + 1);
+    ws.root.clear();
+    ws.root.extend(0..nf as u32);
+    fn find(root: &mut [u32], mut f: u32) -> u32 {
+        while root[f as usize] != f {
+            let up = root[root[f as usize] as usize];
+            root[f as usize] = up;
+            f = up;
+        }
+        f
+    }
+    for a in &ws.applied {
+        if a.g[2] != 0.0 || a.g[3] != 0.0 {
+            let (x, y) = (ws.fiber_of[a.idx[0]], ws.fiber_of[a.idx[2]]);
+            let (rx, ry) = (find(&mut ws.root, x), find(&mut ws.root, y));
+            ws.root[rx.max(ry) as usize] = rx.min(ry);
+        }
+    }
+    ws.scale.clear();
+    ws.scale.resize(nf, 1.0);
+    for a in ws.applied.iter().filter(|a| a.g[2] != 0.0 || a.g[3] != 0.0) {
+        let want = a.normal_motion(|i| [0, 1, 2].map(|k| ws.cur[i][k] - pos[i][k]));
+        let got = a.normal_motion(|i| ws.delta[i]);
+        if want > 0.0 && got > want {
+            let r = find(&mut ws.root, ws.fiber_of[a.idx[0]]) as usize;
+            ws.scale[r] = ws.scale[r].min(want / got);
+        }
+    }
+    for f in 0..nf {
+        ws.root[f] = find(&mut ws.root, f as u32);
+    }
+    for i in 0..pos.len() {
+        let s = ws.scale[ws.root[ws.fiber_of[i] as usize] as usize];
+        if s < 1.0 {
+            ws.delta[i] = ws.delta[i].map(|x| x * s);
+        }
+    }
+}
+
+/// Per-particle radius, friction, inverse mass (0 when prescribed) and the step's start positions
+/// `x − dt·v`; the segment list.
+fn prepare(fibers: &FiberSet, fws: &FiberWorkspace, params: &ContactParams, dt: f32, ws: &mut ContactWorkspace) {
+    let n = fibers.pos.len();
     ws.radius.clear();
+    ws.fiber_of.clear();
     ws.mu.clear();
     ws.segments.clear();
     for f in 0..fibers.fiber_count() {
@@ -157,6 +367,7 @@ pub fn resolve(
         let mat = &fibers.materials[f];
         let mu = mat.friction.unwrap_or(params.friction);
         ws.radius.extend(r.clone().map(|_| mat.radius));
+        ws.fiber_of.extend(r.clone().map(|_| f as u32));
         ws.mu.extend(r.clone().map(|_| mu));
         let (first, len) = (r.start, r.len());
         let segs = len.saturating_sub(1).max(1);
@@ -183,51 +394,37 @@ pub fn resolve(
             .zip(&fibers.vel)
             .map(|(x, v)| [0, 1, 2].map(|a| x[a] - dt * v[a])),
     );
-    let travel = fibers
-        .pos
-        .iter()
-        .zip(&ws.start)
-        .map(|(x, s)| super::dist(*x, *s))
-        .fold(0.0f32, f32::max);
-    let r_min = ws.radius.iter().copied().fold(f32::INFINITY, f32::min) + 0.5 * th;
-    let substeps = ((travel / (0.5 * r_min)).ceil() as usize).clamp(1, params.max_substeps as usize);
-    let slack = 0.5 * r_min;
+}
 
-    // Broad phase over swept, inflated capsule boxes.
-    let (pos, start, radius) = (&fibers.pos, &ws.start, &ws.radius);
-    ws.boxes.clear();
-    ws.boxes.extend(ws.segments.iter().map(|s| {
-        let [a, b] = s.ends;
-        let pad = radius[a] + 0.5 * th + slack;
-        let pts = [pos[a], pos[b], start[a], start[b]];
-        Aabb {
-            lo: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min) - pad),
-            hi: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max) + pad),
-        }
-    }));
-    let segs = &ws.segments;
-    let (self_collision, exclusion) = (params.self_collision, params.exclusion);
-    let pairs = ws.broad.pairs(&ws.boxes, |i, j| {
-        let (s, t) = (&segs[i], &segs[j]);
-        s.fiber != t.fiber || (self_collision && s.local.abs_diff(t.local) > exclusion)
-    });
-    let surfaces = surface_candidates(pos, start, radius, env, th + slack);
-
-    // Projection, replaying the step's motion in `substeps` pieces.
+/// One projection of the candidate constraints on the current positions, replaying the step's
+/// straight-line motion from `ws.start` in `substeps` pieces; the summed impulses (× dt) land in
+/// `ws.imp`. Returns the constraints in contact in the first sweep of the last substep.
+fn project(
+    fibers: &FiberSet,
+    params: &ContactParams,
+    env: &FiberEnvironment,
+    pairs: &[(u32, u32)],
+    surfaces: &[(u32, Surface)],
+    substeps: usize,
+    ws: &mut ContactWorkspace,
+) -> usize {
+    let (n, pos, th) = (fibers.pos.len(), &fibers.pos, params.thickness);
+    let start = &ws.start;
     ws.cur.clear();
-    ws.cur.extend_from_slice(&ws.start);
+    ws.cur.extend_from_slice(start);
     ws.delta.clear();
     ws.delta.resize(n, [0.0; 3]);
+    ws.imp.clear();
+    ws.imp.resize(n, [0.0; 3]);
     ws.prev.clear();
     ws.prev.resize(n, [0.0; 3]);
     let mu_of = |s: Surface| match s {
         Surface::Wall { .. } => params.friction,
         Surface::Obstacle(k) => params.obstacle_friction.get(k).copied().unwrap_or(params.friction),
     };
-    let mut stats = ContactStats {
-        substeps,
-        ..Default::default()
-    };
+    let segs = &ws.segments;
+    ws.applied.clear();
+    let mut contacts = 0;
     for k in 1..=substeps {
         let frac = k as f32 / substeps as f32;
         for i in 0..n {
@@ -242,40 +439,35 @@ pub fn resolve(
         let mut p = Particles {
             cur: &mut ws.cur,
             delta: &mut ws.delta,
+            imp: &mut ws.imp,
             prev: &ws.prev,
+            comp: &ws.comp,
             inv_mass: &ws.inv_mass,
-            radius,
+            next: ws.use_next.then_some(&ws.next[..]),
+            radius: &ws.radius,
             mu: &ws.mu,
+            budget: &mut ws.budget,
+            log: &mut ws.applied,
+            logging: false,
         };
         for it in 0..params.iterations {
+            p.logging = k == substeps && it + 1 == params.iterations;
             let mut count = 0;
-            for &(i, j) in &pairs {
+            for (id, &(i, j)) in pairs.iter().enumerate() {
                 let (a, b) = (segs[i as usize].ends, segs[j as usize].ends);
-                count += project_pair(&mut p, a, b, th).is_some() as usize;
+                count += project_pair(&mut p, id, a, b, th).is_some() as usize;
             }
-            for &(i, s) in &surfaces {
+            for (k, &(i, s)) in surfaces.iter().enumerate() {
+                let (id, mu) = (pairs.len() + k, mu_of(s));
                 count +=
-                    project_surface(&mut p, i as usize, s, env.extent, env.obstacles, mu_of(s), th).is_some() as usize;
+                    project_surface(&mut p, id, i as usize, s, env.extent, env.obstacles, mu, th).is_some() as usize;
             }
             if it == 0 && k == substeps {
-                stats.contacts = count;
+                contacts = count;
             }
         }
     }
-    stats.max_penetration = max_penetration(&ws.cur, radius, segs, &pairs, &surfaces, env);
-
-    // Positions and velocities of the corrected particles. The velocity change is taken from the
-    // summed corrections, not from the difference of two nearby positions, so that the momentum
-    // balance of the corrections survives the f32 round-off of the positions.
-    for i in 0..n {
-        if ws.delta[i] != [0.0; 3] {
-            for a in 0..3 {
-                fibers.vel[i][a] += ws.delta[i][a] / dt;
-            }
-            fibers.pos[i] = ws.cur[i];
-        }
-    }
-    stats
+    contacts
 }
 
 /// Particle–surface pairs that may touch during the step: the distance at the end of the step,
