@@ -7,7 +7,16 @@ import numpy as np
 import pytest
 from conftest import SCENES, fiberflow
 
-GALLERY = ["original-box", "hair-in-current", "rope-drag", "kelp-bed", "flapping-filament", "cavity"]
+GALLERY = [
+    "original-box",
+    "hair-in-current",
+    "hair-brush",
+    "rope-drag",
+    "rope-coil",
+    "kelp-bed",
+    "flapping-filament",
+    "cavity",
+]
 
 
 def test_gallery_is_complete_and_commented() -> None:
