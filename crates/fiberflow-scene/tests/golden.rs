@@ -16,9 +16,11 @@ const STEPS: u64 = 20;
 const GOLDEN: &[(&str, u64)] = &[
     ("cavity", 0x70c0f1f1df507e06),
     ("flapping-filament", 0x9298441c02dcc0ae),
+    ("hair-brush", 0x04799e9e5cdb0974),
     ("hair-in-current", 0xb320a04a1ac1fd88),
     ("kelp-bed", 0x068eb0170d751c99),
     ("original-box", 0x49bf5958aeb21544),
+    ("rope-coil", 0x1665ac798b09762b),
     ("rope-drag", 0x1eab33131355b486),
     ("plume-semi-lagrangian", 0xe37e6e2ee7ffb75d),
     ("plume-maccormack", 0xe54c2ea6cc50d91a),
