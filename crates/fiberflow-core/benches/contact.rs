@@ -1,11 +1,12 @@
-//! Contact benchmark: the `contact` stage (broad phase, narrow phase and projection) on a dense
+//! Contact benchmark: the `contact` stage (broad phase, narrow phase and response, implicit and
+//! projection) on a dense
 //! tangle of free straight fibers, 32 particles each, random positions and orientations at the same
 //! density for every size, falling under gravity after an implicit fiber step. Prints µs per segment
 //! per step (the best of several steps, and the median) and the contact count, for 8k and 131k
 //! segments by default, and the ratio of the per-segment costs (linear scaling gives 1).
 //!
 //! Run: `cargo bench -p fiberflow-core --bench contact` (optionally `-- 256 4096` fiber counts).
-use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactWorkspace};
+use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactResponse, ContactWorkspace};
 use fiberflow_core::fibers::forces::FiberEnvironment;
 use fiberflow_core::fibers::integrate::step_uncoupled;
 use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace};
@@ -42,29 +43,37 @@ fn main() {
         obstacles: &[],
         fluid_density: 0.0,
     };
+    println!("threads: {}", rayon::current_num_threads());
+    for response in [ContactResponse::Implicit, ContactResponse::Projection] {
+        println!("response {response:?}");
+        run(&counts, &env, response);
+    }
+}
+
+fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse) {
     let params = FiberParams {
         gravity: [0.0, -9.81, 0.0],
         buoyancy: false,
         penalty_stiffness: 0.0,
         contact: ContactParams {
             enabled: true,
+            response,
             ..Default::default()
         },
         ..Default::default()
     };
     let dt = 2e-3;
     let mut per_segment = Vec::new();
-    println!("threads: {}", rayon::current_num_threads());
-    for &f in &counts {
+    for &f in counts {
         let mut fibers = tangle(f);
         let segments = f * (PARTICLES - 1);
         let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
         let mut times = Vec::new();
         let mut contacts = 0;
         for s in 0..8 {
-            step_uncoupled(&mut fibers, &mut ws, &params, &env, s as f64 * dt, dt as f32).unwrap();
+            step_uncoupled(&mut fibers, &mut ws, &params, env, s as f64 * dt, dt as f32).unwrap();
             let t0 = Instant::now();
-            let st = resolve(&mut fibers, &ws, &params, &env, dt as f32, &mut cws);
+            let st = resolve(&mut fibers, &ws, &params, env, dt as f32, &mut cws);
             times.push(t0.elapsed().as_secs_f64());
             contacts = st.contacts;
         }
