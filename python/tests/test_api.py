@@ -15,7 +15,8 @@ from conftest import SCENES, fiberflow, scene_dict, shrink, tiny_box
 
 def test_constructors_agree_and_gallery_lists_every_scene():
     names = fiberflow.gallery()
-    assert {"original-box", "hair-in-current", "hair-brush", "rope-drag", "rope-coil", "cavity"} <= set(names)
+    gallery = {"original-box", "hair-in-current", "hair-brush", "rope-drag", "rope-coil", "kelp-bed"}
+    assert gallery | {"flapping-filament", "cavity"} <= set(names)
     a = fiberflow.load("cavity")
     b = fiberflow.Simulation.from_file(SCENES / "cavity.toml")
     c = fiberflow.Simulation.from_toml((SCENES / "cavity.toml").read_text())

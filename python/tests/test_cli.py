@@ -107,7 +107,8 @@ def test_bad_format_is_a_usage_error(tmp_path: Path, capsys: pytest.CaptureFixtu
 def test_list_check_info_schema(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    for n in ["original-box", "hair-in-current", "hair-brush", "rope-drag", "rope-coil", "kelp-bed", "cavity"]:
+    gallery = ["original-box", "hair-in-current", "hair-brush", "rope-drag", "rope-coil", "kelp-bed"]
+    for n in [*gallery, "flapping-filament", "cavity"]:
         assert n in out
     assert "INVALID" not in out
     assert main(["check", "cavity"]) == 0

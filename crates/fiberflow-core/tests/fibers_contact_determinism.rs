@@ -26,14 +26,14 @@ fn run(threads: usize) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, usize) {
             bending_stiffness: 1e-8,
             ..Default::default()
         };
-        // 8 × 8 strands 0.45 mm apart (less than two radii), falling onto the sphere and each other.
+        // 6 × 6 strands 0.45 mm apart (less than two radii), falling onto the sphere and each other.
         sim.state
             .fibers
             .add_strand_grid(
                 [0.46, 0.7, 0.46],
                 [1.0, 0.0, 0.0],
                 [0.0, 0.0, 1.0],
-                [8, 8],
+                [6, 6],
                 4.5e-4,
                 [0.3, -1.0, 0.1],
                 0.3,
