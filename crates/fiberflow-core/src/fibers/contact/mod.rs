@@ -235,30 +235,7 @@ pub fn resolve(
     ws.comp.extend(ws.inv_mass.iter().map(|&w| [w, w, w, 0.0, 0.0, 0.0]));
     ws.use_next = false;
     if implicit {
-        ws.active.clear();
-        ws.active.resize(fibers.fiber_count(), false);
-        for &(i, j) in &pairs {
-            ws.active[segs[i as usize].fiber as usize] = true;
-            ws.active[segs[j as usize].fiber as usize] = true;
-        }
-        for &(i, _) in &surfaces {
-            ws.active[ws.fiber_of[i as usize] as usize] = true;
-        }
-        ws.next.clear();
-        ws.next.resize(n, [0.0; 9]);
-        let (k, comp, next) = (params.penalty_stiffness, &mut ws.comp, &mut ws.next);
-        implicit::prepare(
-            fibers,
-            fws,
-            k,
-            dt,
-            &ws.inv_mass,
-            &ws.active,
-            &mut ws.implicit,
-            comp,
-            next,
-        );
-        ws.use_next = true;
+        prepare_implicit(fibers, fws, params.penalty_stiffness, dt, &pairs, &surfaces, ws);
     }
     let mut stats = ContactStats {
         substeps,
@@ -307,6 +284,42 @@ pub fn resolve(
     }
     stats.max_penetration = max_penetration(&fibers.pos, &ws.radius, &ws.segments, &pairs, &surfaces, env);
     stats
+}
+
+/// The implicit response's factors and compliances for the fibers with a contact candidate.
+fn prepare_implicit(
+    fibers: &FiberSet,
+    fws: &FiberWorkspace,
+    penalty_stiffness: f32,
+    dt: f32,
+    pairs: &[(u32, u32)],
+    surfaces: &[(u32, Surface)],
+    ws: &mut ContactWorkspace,
+) {
+    ws.active.clear();
+    ws.active.resize(fibers.fiber_count(), false);
+    for &(i, j) in pairs {
+        ws.active[ws.segments[i as usize].fiber as usize] = true;
+        ws.active[ws.segments[j as usize].fiber as usize] = true;
+    }
+    for &(i, _) in surfaces {
+        ws.active[ws.fiber_of[i as usize] as usize] = true;
+    }
+    ws.next.clear();
+    ws.next.resize(fibers.pos.len(), [0.0; 9]);
+    let (comp, next) = (&mut ws.comp, &mut ws.next);
+    implicit::prepare(
+        fibers,
+        fws,
+        penalty_stiffness,
+        dt,
+        &ws.inv_mass,
+        &ws.active,
+        &mut ws.implicit,
+        comp,
+        next,
+    );
+    ws.use_next = true;
 }
 
 /// Scale the implicit response of each group of fibers joined by contacts (a common factor keeps
