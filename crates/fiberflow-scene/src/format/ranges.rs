@@ -83,6 +83,7 @@ pub(crate) const RANGES: &[Range] = &[
     r("Contact", "exclusion", one_to_thousand),
     r("Contact", "iterations", one_to_thousand),
     r("Contact", "max_substeps", one_to_thousand),
+    r("Contact", "passes", one_to_thousand),
     r("Material", "radius", positive),
     r("Material", "density", positive),
     r("Material", "linear_density", positive),
