@@ -33,6 +33,7 @@
 
 pub mod cylinder_drag;
 pub mod drag_laws;
+pub mod self_induced;
 pub mod shared_relaxation;
 
 use crate::fibers::{dot, norm, sub, FiberSet, FiberWorkspace};
@@ -75,7 +76,7 @@ pub enum DragIntegration {
 }
 
 /// Coupling parameters.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CouplingParams {
     /// Default two-way.
     pub mode: CouplingMode,
@@ -86,6 +87,26 @@ pub struct CouplingParams {
     /// per cell. Default false: each particle relaxes against its faces' fluid as if alone.
     #[serde(default)]
     pub shared_fluid_mass: bool,
+    /// Evaluate the cylinder law at the undisturbed velocity: the particle's own self-induced
+    /// velocity added back ([`self_induced`]), so its drag does not depend on dx (two-way only).
+    /// Default true.
+    #[serde(default = "default_true")]
+    pub undisturbed_velocity: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+impl Default for CouplingParams {
+    fn default() -> Self {
+        Self {
+            mode: CouplingMode::default(),
+            integration: DragIntegration::default(),
+            shared_fluid_mass: false,
+            undisturbed_velocity: true,
+        }
+    }
 }
 
 /// What one coupling stage exchanged (N·s). `fibers + fluid + walls = 0` to round-off.
@@ -224,7 +245,9 @@ fn spread_into(
 
 /// Per-particle drag coefficients `(c∥, c⊥)` (kg/s) and unit tangent of fiber `f`, particle `p`,
 /// relative velocity `w` (m/s; only the cylinder law depends on it: its secant coefficients),
-/// fluid density `rho` (kg/m³) and kinematic viscosity `nu` (m²/s).
+/// fluid density `rho` (kg/m³) and kinematic viscosity `nu` (m²/s). `undisturbed`: the particle's
+/// load overlap along `w` and the grid spacing, to evaluate the cylinder law at the undisturbed
+/// velocity ([`self_induced`]).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn particle_drag(
@@ -235,6 +258,7 @@ fn particle_drag(
     nu: f32,
     fiber_len: f32,
     w: [f32; 3],
+    undisturbed: Option<(f32, f32)>,
 ) -> (f32, f32, [f32; 3]) {
     let mu = rho * nu;
     let r = fibers.fiber_range(f);
@@ -279,9 +303,21 @@ fn particle_drag(
                 normal: normal_cd,
                 tangential: tangential_cd,
             };
-            let (c_par, c_perp) = cylinder_drag::secant_per_length(rho, nu, mat.radius, fiber_len, wt.abs(), wn, over);
             let share = share();
-            (c_par * share, c_perp * share, t)
+            let law = |ut: f32, un: f32| {
+                let (c_par, c_perp) = cylinder_drag::secant_per_length(rho, nu, mat.radius, fiber_len, ut, un, over);
+                (c_par * share, c_perp * share)
+            };
+            let (c_par, c_perp) = match undisturbed {
+                Some((load, dx)) => self_induced::undisturbed_coefficients(
+                    wt.abs(),
+                    wn,
+                    |speed| self_induced::self_mobility(load, speed, rho, nu, dx, fiber_len),
+                    law,
+                ),
+                None => law(wt.abs(), wn),
+            };
+            (c_par, c_perp, t)
         }
     }
 }
@@ -320,8 +356,15 @@ pub fn couple(
     let mut nodes: Vec<Option<Peskin4Nodes>> = vec![None; if any_peskin { fibers.pos.len() } else { 0 }];
     // Shared fluid mass: the Peskin factors first, then every particle's weights onto the faces.
     let shared = two_way && params.shared_fluid_mass;
+    let undisturbed = two_way
+        && params.undisturbed_velocity
+        && fibers
+            .materials
+            .iter()
+            .any(|m| matches!(m.drag, DragLaw::Cylinder { .. }));
+    let loaded = shared || undisturbed;
     let load = &mut ws.face_load;
-    if shared {
+    if loaded {
         if any_peskin {
             nodes.par_iter_mut().enumerate().for_each(|(p, slot)| {
                 if fibers.materials[fibers.fiber_of(p)].kernel == Kernel::Peskin4 {
@@ -352,16 +395,22 @@ pub fn couple(
                 // the relaxation with the fiber's largest `s` (see [`shared_relaxation`]).
                 let mut s_fiber = 0.0f32;
                 let mut mobility = Vec::new();
-                if shared {
+                let correct = undisturbed && matches!(fib.materials[f].drag, DragLaw::Cylinder { .. });
+                if shared || correct {
                     mobility.reserve(r.len());
                     for (q, (o, p)) in out.iter_mut().zip(r.clone()).enumerate() {
                         let node = nd.get(q).and_then(Option::as_ref);
-                        let (u, w2) =
+                        let (u, share, w2) =
                             shared_relaxation::interpolate_loaded(vel, load, kernel, fib.pos[p], periodic, node);
                         *o = u;
                         let inv_m = if constrained[p] { 0.0 } else { 1.0 / fib.mass[p] };
-                        s_fiber = s_fiber.max(inv_m + w2 / cell_mass);
-                        mobility.push(w2);
+                        let m2 = if shared {
+                            share[0].max(share[1]).max(share[2])
+                        } else {
+                            w2
+                        };
+                        s_fiber = s_fiber.max(inv_m + m2 / cell_mass);
+                        mobility.push((m2, share));
                     }
                 }
                 // The fiber's mean acceleration from its non-drag forces (internal ones cancel).
@@ -378,8 +427,8 @@ pub fn couple(
                     [0.0; 3]
                 };
                 for (q, (o, p)) in out.iter_mut().zip(r).enumerate() {
-                    let (u, w2) = if shared {
-                        (*o, mobility[q])
+                    let (u, w2) = if shared || correct {
+                        (*o, mobility[q].0)
                     } else {
                         let node =
                             (kernel == Kernel::Peskin4).then(|| Peskin4Nodes::new(&vel.dims, fib.pos[p], periodic));
@@ -390,7 +439,8 @@ pub fn couple(
                     };
                     let v = fib.vel[p];
                     let w = sub(u, v);
-                    let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w);
+                    let self_load = correct.then(|| (along(mobility[q].1, w), dims.dx));
+                    let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w, self_load);
                     let inv_m = if constrained[p] { 0.0 } else { 1.0 / fib.mass[p] };
                     let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };
                     let s = if shared { s_fiber } else { inv_m + inv_big_m };
@@ -416,7 +466,7 @@ pub fn couple(
                 }
             });
     }
-    if shared {
+    if loaded {
         shared_relaxation::clear_weights(fibers, &dims, periodic, &nodes, load);
     }
     for j in impulse.iter() {
@@ -433,6 +483,17 @@ pub fn couple(
         }
     }
     stats
+}
+
+/// The per-component `share` weighted by the direction of `w` (its mean when `w = 0`).
+#[inline]
+fn along(share: [f32; 3], w: [f32; 3]) -> f32 {
+    let ww = dot(w, w);
+    if ww > 0.0 {
+        (w[0] * w[0] * share[0] + w[1] * w[1] * share[1] + w[2] * w[2] * share[2]) / ww
+    } else {
+        (share[0] + share[1] + share[2]) / 3.0
+    }
 }
 
 /// Spread `−impulse/(dt·ρdx³)` of every particle onto the faces of `force` with its fiber's

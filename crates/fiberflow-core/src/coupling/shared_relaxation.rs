@@ -111,8 +111,9 @@ pub fn clear_weights(
     });
 }
 
-/// Interpolated velocity (m/s) at `pos` and the particle's shared fluid mobility factor
-/// `max_axis Σ_f w_f W_f` (the load `W` from [`spread_weights`]), in one pass over the stencil.
+/// Interpolated velocity (m/s) at `pos`, the particle's load overlap per component
+/// `Σ_f w_f W_f` (the load `W` from [`spread_weights`]; its largest component is the shared fluid
+/// mobility factor) and the mean over components of `Σ_f w_f²`, in one pass over the stencil.
 #[inline]
 pub fn interpolate_loaded(
     vel: &MacVelocity,
@@ -121,17 +122,19 @@ pub fn interpolate_loaded(
     pos: [f32; 3],
     periodic: [bool; 3],
     node: Option<&Peskin4Nodes>,
-) -> ([f32; 3], f32) {
+) -> ([f32; 3], [f32; 3], f32) {
     let mut u = [0.0f32; 3];
-    let mut share = 0.0f32;
+    let mut share = [0.0f32; 3];
+    let mut w2 = 0.0f32;
     for (axis, ua) in u.iter_mut().enumerate() {
         let (field, w_face) = (&vel.c[axis], &load[axis]);
         let mut s = 0.0f32;
         stencil(kernel, &vel.dims, axis, pos, periodic, node, |i, w| {
             *ua += w * field[i];
             s += w * w_face[i];
+            w2 += w * w;
         });
-        share = share.max(s);
+        share[axis] = s;
     }
-    (u, share)
+    (u, share, w2 / 3.0)
 }

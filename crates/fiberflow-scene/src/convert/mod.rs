@@ -218,6 +218,7 @@ fn params(s: &Scene, g: GridDims) -> Result<SimParams, Invalid> {
         mode: s.coupling.mode.into(),
         integration: s.coupling.integration.into(),
         shared_fluid_mass: s.coupling.shared_fluid_mass,
+        undisturbed_velocity: s.coupling.undisturbed_velocity,
     };
     p.fibers = FiberParams {
         gravity: single3(fd.gravity, key(&["fiber_dynamics", "gravity"]))?,

@@ -450,7 +450,7 @@ pub enum DragIntegrationKind {
 }
 
 /// Fiber–fluid drag coupling.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Coupling {
     /// "two_way" (default), "one_way" or "off".
@@ -467,6 +467,23 @@ pub struct Coupling {
     /// relaxation never overshoots however many particles share a cell. Default false.
     #[serde(default)]
     pub shared_fluid_mass: bool,
+    /// Evaluate the cylinder drag law at the undisturbed fluid velocity, the fiber's own
+    /// self-induced velocity added back, so that its drag does not change with the grid spacing.
+    /// Default true.
+    #[serde(default = "d_true")]
+    pub undisturbed_velocity: bool,
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Self {
+            mode: CouplingModeKind::default(),
+            kernel: KernelKind::default(),
+            integration: DragIntegrationKind::default(),
+            shared_fluid_mass: false,
+            undisturbed_velocity: true,
+        }
+    }
 }
 
 /// Tracer integrators.
