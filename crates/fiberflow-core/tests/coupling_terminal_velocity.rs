@@ -1,9 +1,18 @@
-//! Terminal velocity of a stiff rod settling broadside under the cylinder drag law, one-way
-//! coupled (fluid at rest; the drag on the rod only): at Re_d = U·d/ν = 0.1, 10 and 1000 the rod's
-//! speed after ~30 drag times is within 1% of the speed at which the published law's drag per
-//! length, max(½ρ C_n d U², 4πμU/(ln(2L/a) + ½)) with White's C_n = 1 + 10 Re^(−2/3), balances its
-//! weight net of buoyancy, with c·dt/m ≈ 1. The plain exponential relaxation, which ignores the
-//! weight within the step, settles faster than that by more than 5% at the same dt.
+//! Terminal velocity of a stiff rod settling broadside under the cylinder drag law.
+//!
+//! One-way coupled (fluid at rest; the drag on the rod only): at Re_d = U·d/ν = 0.1, 10 and 1000
+//! the rod's speed after ~30 drag times is within 1% of the speed at which the published law's
+//! drag per length, max(½ρ C_n d U², 4πμU/(ln(2L/a) + ½)) with White's C_n = 1 + 10 Re^(−2/3),
+//! balances its weight net of buoyancy, with c·dt/m ≈ 1. The plain exponential relaxation, which
+//! ignores the weight within the step, settles faster than that by more than 5% at the same dt.
+//!
+//! Two-way coupled: a rod spanning a periodic box (an infinite cylinder; radius 0.5 mm, a tenth of
+//! the coarse cell), settling through fluid at rest whose total weight balance is kept by an
+//! upward body force equal to the rod's net weight: its speed relative to the fluid's mean, over
+//! the last quarter of 0.12 m of fall, is within 5% of the law's terminal speed at dx and dx/2
+//! and the two within 5% of each other, at Re_d = 10 and 1000. (At Re_d = 0.1, a grid Reynolds
+//! number U·dx/ν of 1 and ½, the self-induced-velocity estimate is outside the range it was
+//! fitted on and these bounds are not met; see `coupling::self_induced`.)
 
 mod common;
 use fiberflow_core::coupling::{CouplingMode, DragIntegration, DragLaw};
@@ -86,5 +95,82 @@ fn a_rod_settles_broadside_at_the_cylinder_laws_terminal_speed() {
             plain / want - 1.0 > 0.05,
             "Re {re}: the plain relaxation is already right ({plain})"
         );
+    }
+}
+
+/// Two-way: a rod spanning a periodic box settles broadside at Re_d `re` on a grid of spacing
+/// `dx`; returns its speed relative to the fluid's mean over the law's terminal speed.
+fn settle_two_way(re: f64, dx: f64) -> f64 {
+    const AR: f64 = 5e-4;
+    const SPAN: f64 = 0.08;
+    let d = 2.0 * AR;
+    let u = 0.1;
+    let nu = u * d / re;
+    let white = 0.5 * RHO * (1.0 + 10.0 * re.powf(-2.0 / 3.0)) * d * u * u;
+    let q = white.max(4.0 * PI * RHO * nu * u / ((2.0 * SPAN / AR).ln() + 0.5));
+    let rho_f = RHO + q / (G * PI * AR * AR);
+    let cells = |len: f64| (len / dx).round() as usize;
+    let (lx, lz) = (0.12, 0.24);
+    let mut p = SimParams::new(GridDims::new(cells(lx), cells(SPAN), cells(lz), dx as f32));
+    p.boundaries = common::periodic_all();
+    p.fluid.density = RHO as f32;
+    p.fluid.viscosity = nu as f32;
+    p.coupling.integration = DragIntegration::ExponentialWithForces;
+    p.fibers.gravity = [0.0, 0.0, -G as f32];
+    p.fibers.penalty_stiffness = 0.0;
+    p.blowup_factor = 0.0;
+    // The fluid carries the rod's net weight back up: no net force on the periodic box.
+    let net_weight = q * SPAN;
+    p.fluid.body_acceleration = [0.0, 0.0, (net_weight / (RHO * lx * SPAN * lz)) as f32];
+    let mut sim = Simulation::new(p).unwrap();
+    let n = (2.0 * SPAN / dx).round() as usize;
+    let spacing = SPAN / n as f64;
+    let mat = FiberMaterial {
+        linear_density: (rho_f * PI * AR * AR) as f32,
+        radius: AR as f32,
+        stretch: StretchStiffness::AxialRigidity(1e4),
+        bending_stiffness: 1e-3,
+        drag: DragLaw::Cylinder {
+            normal_cd: None,
+            tangential_cd: None,
+        },
+        ..Default::default()
+    };
+    let length = ((n - 1) as f64 * spacing) as f32;
+    let root = [0.0631, (spacing / 2.0) as f32, 0.2041];
+    sim.state
+        .fibers
+        .add_straight(root, [0.0, 1.0, 0.0], length, n, mat)
+        .unwrap();
+    let dt = 0.5 * dx / u;
+    let steps = (0.12 / (u * dt)).round() as usize;
+    let fluid_mass = RHO * lx * SPAN * lz;
+    let (mut sum, mut count) = (0.0, 0);
+    for s in 0..steps {
+        sim.step(dt as f32).unwrap();
+        if s >= steps * 3 / 4 {
+            let f = &sim.state.fibers;
+            let vz = f.vel.iter().map(|v| v[2] as f64).sum::<f64>() / f.vel.len() as f64;
+            let mean = sim.diagnostics.momentum[2] / fluid_mass;
+            sum += mean - vz;
+            count += 1;
+        }
+    }
+    sum / count as f64 / u
+}
+
+fn check_two_way(re: f64) {
+    let (coarse, fine) = (settle_two_way(re, 0.01), settle_two_way(re, 0.005));
+    eprintln!("Re_d {re}: two-way terminal speed / law's {coarse:.4} (dx) {fine:.4} (dx/2)");
+    for r in [coarse, fine] {
+        assert!((r - 1.0).abs() < 0.05, "Re {re}: {r}");
+    }
+    assert!((fine / coarse - 1.0).abs() < 0.05, "Re {re}: {fine} vs {coarse}");
+}
+
+#[test]
+fn a_rod_settles_two_way_at_the_laws_terminal_speed_at_two_resolutions() {
+    for re in [10.0, 1000.0] {
+        check_two_way(re);
     }
 }

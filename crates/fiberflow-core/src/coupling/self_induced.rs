@@ -35,6 +35,10 @@
 //!   times (after ~`τ`); within `τ` of an impulsive start it over-corrects.
 //! - Local: only the faces the kernel touches count; the long-range part of the disturbance
 //!   (the wake of a fiber, its Stokes/Oseen far field) is resolved by the grid and kept.
+//! - Fitted for grid Reynolds numbers `|w| dx/ν ≳ 5`. In creeping flow on the grid scale the
+//!   resolved disturbance grows more steeply with 1/dx than the logarithm above: a rod settling
+//!   two-way at Re_d = 0.1 (`|w| dx/ν` = 1 and ½) falls at 0.85 and 1.05 of the law's speed at
+//!   dx and dx/2 (1.27 and 1.44 uncorrected).
 //! - `K c` is capped at [`MAX_KC`]: a force that would stop the fluid of its cells within `τ`
 //!   (a fiber much thicker than the grid can carry) is not corrected further.
 //! - Only the cylinder law uses it (the law whose force is stated for an undisturbed stream);
