@@ -104,7 +104,8 @@ pub struct Diagnostics {
     pub viscosity_iterations: usize,
     /// Impulses exchanged by the coupling over the last step (summed over substeps).
     pub coupling: CouplingStats,
-    /// Fiber momentum Σ m v (kg·m/s) after the last step.
+    /// Fiber momentum Σ (m + M_a) v (kg·m/s) after the last step, with the added mass of the fluid
+    /// the fibers carry (`fibers::added_mass`).
     pub fiber_momentum: [f64; 3],
     /// Tracers respawned in the last step.
     pub tracers_respawned: usize,
@@ -237,7 +238,8 @@ impl Simulation {
         }
         self.state.step += 1;
         self.diagnostics.substeps = substeps;
-        self.diagnostics.fiber_momentum = self.state.fibers.momentum();
+        let rho = self.params.fluid.density;
+        self.diagnostics.fiber_momentum = crate::fibers::added_mass::momentum_with_added_mass(&self.state.fibers, rho);
         Ok(())
     }
 

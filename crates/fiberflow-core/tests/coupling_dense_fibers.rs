@@ -13,6 +13,7 @@
 
 mod common;
 use fiberflow_core::coupling::{couple, interpolate, DragLaw, Kernel};
+use fiberflow_core::fibers::added_mass::momentum_with_added_mass;
 use fiberflow_core::fibers::forces::{compute_forces, FiberEnvironment};
 use fiberflow_core::fibers::{FiberMaterial, FiberWorkspace, StretchStiffness};
 use fiberflow_core::fluid::AdvectionScheme;
@@ -115,7 +116,7 @@ fn relaxation_within_a_step(sim: &Simulation) -> (f32, f32) {
 }
 
 fn total_momentum(sim: &Simulation) -> [f64; 3] {
-    let (a, b) = (sim.diagnostics.momentum, sim.state.fibers.momentum());
+    let (a, b) = (sim.diagnostics.momentum, sim.diagnostics.fiber_momentum);
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
@@ -147,7 +148,8 @@ fn shared_fluid_mass_relaxes_monotonically_and_conserves_momentum_with_two_parti
             let scale = (p0[0] * p0[0] + p0[1] * p0[1] + p0[2] * p0[2]).sqrt();
             let (min_dot, max_ratio) = relaxation_within_a_step(&sim);
             let (mut min_impulse, mut max_u, mut worst) = (f64::INFINITY, 0.0f32, 0.0f64);
-            let mut prev = p0;
+            // Fiber and the fluid it carries (the cylinder law's added mass), fluid at rest.
+            let mut prev = momentum_with_added_mass(&sim.state.fibers, sim.params.fluid.density);
             for _ in 0..100 {
                 sim.step(DT).unwrap();
                 let j = sim.diagnostics.coupling.impulse_on_fibers;

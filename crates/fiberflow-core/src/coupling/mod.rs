@@ -16,7 +16,11 @@
 //!   the kernel couples to the particle (`Σw²` averaged over the three components): the relative
 //!   velocity decays as `exp(−c·(1/m + 1/M)·dt)` along each principal direction of `C`, and
 //!   `J = (w − w⁺)/(1/m + 1/M)`. It never overshoots on either side, for any `c·dt/m`. Pinned and
-//!   driven particles have `1/m = 0` (the drive absorbs the impulse).
+//!   driven particles have `1/m = 0` (the drive absorbs the impulse). Across the axis `m`
+//!   includes the fiber's added mass ([`crate::fibers::added_mass`]).
+//!
+//! The cylinder law is evaluated at the undisturbed velocity: the particle's own self-induced
+//! velocity is estimated and added back ([`self_induced`]), so its drag does not depend on dx.
 //!
 //! Step order: [`couple`] runs after the fiber forces and before the fluid's body-force stage; it
 //! only *accumulates* (impulses into the [`FiberWorkspace`], force density into the fluid
@@ -36,6 +40,7 @@ pub mod drag_laws;
 pub mod self_induced;
 pub mod shared_relaxation;
 
+use crate::fibers::added_mass::added_mass;
 use crate::fibers::{dot, norm, sub, FiberSet, FiberWorkspace};
 /// The per-material coupling choices, defined with the fiber material they belong to.
 pub use crate::fibers::{DragLaw, Kernel};
@@ -413,19 +418,22 @@ pub fn couple(
                         mobility.push((m2, share));
                     }
                 }
-                // The fiber's mean acceleration from its non-drag forces (internal ones cancel).
-                let mean_accel = if params.integration == DragIntegration::ExponentialWithForces {
-                    let (mut f_sum, mut m_sum) = ([0.0f64; 3], 0.0f64);
+                // The fiber's mean acceleration from its non-drag forces (internal ones cancel),
+                // along the axis with the fiber's mass, across it with its added mass too.
+                let fpos = &fib.pos[r.clone()];
+                let (mut mean_accel, mut mean_accel_perp) = ([0.0f32; 3], [0.0f32; 3]);
+                if params.integration == DragIntegration::ExponentialWithForces {
+                    let (mut f_sum, mut m_sum, mut ma_sum) = ([0.0f64; 3], 0.0f64, 0.0f64);
                     for p in r.clone() {
                         for a in 0..3 {
                             f_sum[a] += force_on[p][a] as f64;
                         }
                         m_sum += fib.mass[p] as f64;
+                        ma_sum += added_mass(fib, f, p, fpos, density).0 as f64;
                     }
-                    f_sum.map(|x| (x / m_sum) as f32)
-                } else {
-                    [0.0; 3]
-                };
+                    mean_accel = f_sum.map(|x| (x / m_sum) as f32);
+                    mean_accel_perp = f_sum.map(|x| (x / (m_sum + ma_sum)) as f32);
+                }
                 for (q, (o, p)) in out.iter_mut().zip(r).enumerate() {
                     let (u, w2) = if shared || correct {
                         (*o, mobility[q].0)
@@ -441,16 +449,26 @@ pub fn couple(
                     let w = sub(u, v);
                     let self_load = correct.then(|| (along(mobility[q].1, w), dims.dx));
                     let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w, self_load);
-                    let inv_m = if constrained[p] { 0.0 } else { 1.0 / fib.mass[p] };
+                    let (inv_m, inv_m_perp) = if constrained[p] {
+                        (0.0, 0.0)
+                    } else {
+                        let m_a = added_mass(fib, f, p, fpos, density).0;
+                        (1.0 / fib.mass[p], 1.0 / (fib.mass[p] + m_a))
+                    };
                     let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };
-                    let s = if shared { s_fiber } else { inv_m + inv_big_m };
+                    let s = if shared {
+                        (s_fiber, s_fiber)
+                    } else {
+                        (inv_m + inv_big_m, inv_m_perp + inv_big_m)
+                    };
                     *o = drag_impulse((c_par, c_perp), t, w, s, params.integration, dt);
                     if params.integration == DragIntegration::ExponentialWithForces && inv_m > 0.0 {
                         // (c dt − g)·w∞ along each principal direction, w∞ = −ā/(c s).
                         let at = dot(mean_accel, t);
                         let a_par = [at * t[0], at * t[1], at * t[2]];
-                        let a_perp = sub(mean_accel, a_par);
-                        let k = |c: f32| {
+                        let atp = dot(mean_accel_perp, t);
+                        let a_perp = sub(mean_accel_perp, [atp * t[0], atp * t[1], atp * t[2]]);
+                        let k = |c: f32, s: f32| {
                             if c * s > 0.0 {
                                 let g = -(-c * s * dt).exp_m1() / s;
                                 -(c * dt - g) / (c * s)
@@ -458,7 +476,7 @@ pub fn couple(
                                 0.0
                             }
                         };
-                        let (k_par, k_perp) = (k(c_par), k(c_perp));
+                        let (k_par, k_perp) = (k(c_par, s.0), k(c_perp, s.1));
                         for a in 0..3 {
                             o[a] += k_par * a_par[a] + k_perp * a_perp[a];
                         }
@@ -570,20 +588,29 @@ fn spread_reaction(
 }
 
 /// The drag impulse (N·s) over `dt` for drag coefficients `(c∥, c⊥)` (kg/s) along and across the
-/// unit tangent `t`, relative velocity `w = u − v` and `s = 1/m + 1/M` (1/kg): each part of `w`
+/// unit tangent `t`, relative velocity `w = u − v` and `s = 1/m + 1/M` (1/kg) along and across
+/// `t` (across, `m` includes the added mass): each part of `w`
 /// relaxes exactly (`Exponential`) or is taken at its start (`Explicit`).
 #[inline]
-fn drag_impulse(c: (f32, f32), t: [f32; 3], w: [f32; 3], s: f32, integration: DragIntegration, dt: f32) -> [f32; 3] {
+fn drag_impulse(
+    c: (f32, f32),
+    t: [f32; 3],
+    w: [f32; 3],
+    s: (f32, f32),
+    integration: DragIntegration,
+    dt: f32,
+) -> [f32; 3] {
     let (c_par, c_perp) = c;
+    let (s_par, s_perp) = s;
     let wt = dot(w, t);
     let w_par = [wt * t[0], wt * t[1], wt * t[2]];
     let w_perp = sub(w, w_par);
     let (g_par, g_perp) = match integration {
         DragIntegration::Explicit => (c_par * dt, c_perp * dt),
-        DragIntegration::Exponential | DragIntegration::ExponentialWithForces if s > 0.0 => {
-            (-(-c_par * s * dt).exp_m1() / s, -(-c_perp * s * dt).exp_m1() / s)
+        DragIntegration::Exponential | DragIntegration::ExponentialWithForces => {
+            let g = |c: f32, s: f32| if s > 0.0 { -(-c * s * dt).exp_m1() / s } else { c * dt };
+            (g(c_par, s_par), g(c_perp, s_perp))
         }
-        DragIntegration::Exponential | DragIntegration::ExponentialWithForces => (c_par * dt, c_perp * dt),
     };
     [
         g_par * w_par[0] + g_perp * w_perp[0],

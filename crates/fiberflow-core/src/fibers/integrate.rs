@@ -12,6 +12,7 @@
 //!   block-pentadiagonal; a banded Cholesky in f64 solves it in O(n) per fiber. Because `H` and `C`
 //!   have zero row sums, the step conserves the fiber's momentum exactly (up to the solve's round-off)
 //!   when no external force acts.
+//!   With added mass ([`super::added_mass`]) `M_a` joins `M` on both sides.
 //! - [`FiberIntegrator::SymplecticEuler`]: `v += J/m` once, then per substep `v += h·f/m`,
 //!   `x += h·v` with forces (damping included) re-evaluated at each substep.
 //!
@@ -27,6 +28,7 @@
 //!   fluid is physically harmless; the first-order splitting of drag and elastics is likewise
 //!   stable since each part is.
 
+use super::added_mass::added_mass;
 use super::banded::Banded;
 use super::forces::{fiber_forces_local, FiberEnvironment};
 use super::{elastic, norm, split_by_offsets, sub, Constraint, FiberIntegrator, FiberParams, FiberSet, FiberWorkspace};
@@ -65,7 +67,10 @@ pub fn integrate(
                 let hi = fib.constraints.partition_point(|c| c.particle < r.end);
                 let cons = &fib.constraints[lo..hi];
                 match params.integrator {
-                    FiberIntegrator::ImplicitEuler => implicit_euler(fib, ws, f, x, v, cons, params, time, dt, scratch),
+                    FiberIntegrator::ImplicitEuler => {
+                        let rho = env.fluid_density;
+                        implicit_euler(fib, ws, f, x, v, cons, params, rho, time, dt, scratch)
+                    }
                     FiberIntegrator::SymplecticEuler { substeps } => {
                         symplectic_euler(fib, ws, f, x, v, cons, params, env, time, dt, substeps.max(1), scratch);
                         None
@@ -111,6 +116,7 @@ fn implicit_euler(
     v: &mut [[f32; 3]],
     cons: &[Constraint],
     params: &FiberParams,
+    rho: f32,
     time: f64,
     dt: f32,
     s: &mut Scratch,
@@ -132,6 +138,19 @@ fn implicit_euler(
         for a in 0..3 {
             s.m.add_lower(3 * i + a, 3 * i + a, m);
             s.rhs[3 * i + a] = m * v[i][a] as f64 + imp[i][a] as f64 + h * force[i][a] as f64;
+        }
+        // Added mass across the axis: M_a on both sides, (M + M_a) v⁺ = (M + M_a) v + ….
+        let (m_a, t) = added_mass(fib, f, r.start + i, x, rho);
+        if m_a > 0.0 {
+            let t = t.map(|e| e as f64);
+            let mut block = outer(t, -(m_a as f64));
+            for a in 0..3 {
+                block[a][a] += m_a as f64;
+            }
+            s.m.add_block(i, i, &block);
+            for a in 0..3 {
+                s.rhs[3 * i + a] += (0..3).map(|b| block[a][b] * v[i][b] as f64).sum::<f64>();
+            }
         }
         let c = contact[i];
         let cl = norm(c);

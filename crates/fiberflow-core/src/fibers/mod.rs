@@ -48,6 +48,7 @@
 // Index loops over the three components read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod added_mass;
 pub mod banded;
 pub mod contact;
 pub mod elastic;
@@ -93,6 +94,10 @@ pub struct FiberMaterial {
     /// [`contact::ContactParams::friction`].
     #[serde(default)]
     pub friction: Option<f32>,
+    /// Added mass `ρπa²` per unit length across the axis ([`added_mass`]); `None` (default): on
+    /// for the cylinder drag law, off for the others.
+    #[serde(default)]
+    pub added_mass: Option<bool>,
 }
 
 impl Default for FiberMaterial {
@@ -106,11 +111,16 @@ impl Default for FiberMaterial {
             drag: DragLaw::SlenderBody,
             kernel: Kernel::Trilinear,
             friction: None,
+            added_mass: None,
         }
     }
 }
 
 impl FiberMaterial {
+    /// Whether the fiber carries the added mass of the fluid around it ([`added_mass`]).
+    pub fn has_added_mass(&self) -> bool {
+        self.added_mass.unwrap_or(matches!(self.drag, DragLaw::Cylinder { .. }))
+    }
     /// Volumetric density `μ/(πa²)` (kg/m³).
     pub fn density(&self) -> f32 {
         self.linear_density / (std::f32::consts::PI * self.radius * self.radius)

@@ -153,6 +153,7 @@ fn material(m: &Material, kernel: Kernel, path: &[Seg]) -> Result<FiberMaterial,
         },
         kernel,
         friction: m.friction.map(|mu| mu as f32),
+        added_mass: m.added_mass,
     };
     out.validate().map_err(|e| {
         let k = match e.path.as_str() {

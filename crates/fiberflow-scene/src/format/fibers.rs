@@ -113,6 +113,10 @@ pub struct Material {
     /// Constant tangential (skin-friction) coefficient C_t of the "cylinder" law, on the diameter.
     #[serde(default)]
     pub tangential_drag_coefficient: Option<f64>,
+    /// Added mass ρπa² per unit length across the fiber (the fluid it carries when it accelerates
+    /// sideways). Default: true for the "cylinder" law, false for the others.
+    #[serde(default)]
+    pub added_mass: Option<bool>,
     /// Coulomb friction μ of this fiber in contacts. Default: `contact.friction`.
     #[serde(default)]
     pub friction: Option<f64>,
@@ -147,6 +151,7 @@ impl Default for Material {
             drag: d_drag(),
             normal_drag_coefficient: None,
             tangential_drag_coefficient: None,
+            added_mass: None,
             friction: None,
         }
     }
