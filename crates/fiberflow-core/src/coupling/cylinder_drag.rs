@@ -57,27 +57,76 @@ pub fn blasius_tangential_ct(re: f32, len_over_d: f32) -> f32 {
     std::f32::consts::PI * 1.328 / (re * len_over_d).sqrt()
 }
 
+/// The law for one fiber, with what does not depend on the relative velocity computed once
+/// (Cox's floor, whose logarithm is the fiber's).
+#[derive(Clone, Copy, Debug)]
+pub struct CylinderLaw {
+    xi_par: f32,
+    xi_perp: f32,
+    /// ½ρd, or ½ρ C_n d with a normal override.
+    half_rho_d_n: f32,
+    /// 5 ρ (ν² d)^(1/3) (White's viscous part), 0 with a normal override.
+    white_visc: f32,
+    /// With a tangential override: ½ρ C_t d (× |w_t|); else 0.664 π ρ d √(ν/L) (× √|w_t|).
+    tangential: f32,
+    tangential_override: bool,
+}
+
+impl CylinderLaw {
+    /// The law of a fiber of radius `a` and length `len` (m) in fluid of density `rho` and
+    /// kinematic viscosity `nu`.
+    #[inline]
+    pub fn new(rho: f32, nu: f32, a: f32, len: f32, over: CylinderOverrides) -> Self {
+        let d = 2.0 * a;
+        let (xi_par, xi_perp) = cox1970(rho * nu, a, len);
+        // ½ρ C d |w| with C written out so that |w| → 0 has no 0·∞: for White's law
+        // ½ρ d |w| + 5 ρ ν^(2/3) d^(1/3) |w|^(1/3); for Blasius' 0.664 π ρ d √(ν |w|/L).
+        let (half_rho_d_n, white_visc) = match over.normal {
+            Some(cn) => (0.5 * rho * cn * d, 0.0),
+            None if nu > 0.0 => (0.5 * rho * d, 5.0 * rho * (nu * nu * d).cbrt()),
+            None => (0.5 * rho * d, 0.0),
+        };
+        let (tangential, tangential_override) = match over.tangential {
+            Some(ct) => (0.5 * rho * ct * d, true),
+            None if len > 0.0 => (0.664 * std::f32::consts::PI * rho * d * (nu / len).sqrt(), false),
+            None => (0.0, false),
+        };
+        Self {
+            xi_par,
+            xi_perp,
+            half_rho_d_n,
+            white_visc,
+            tangential,
+            tangential_override,
+        }
+    }
+
+    /// Secant coefficients `(c∥, c⊥)` per unit length (kg/(m·s)) at tangential and normal
+    /// relative speeds `wt`, `wn` (m/s): the force per unit length is `c∥ w_t + c⊥ w_n`.
+    #[inline]
+    pub fn secant(&self, wt: f32, wn: f32) -> (f32, f32) {
+        let inertial_n = self.half_rho_d_n * wn
+            + if self.white_visc > 0.0 {
+                self.white_visc * wn.cbrt()
+            } else {
+                0.0
+            };
+        let inertial_t = if self.tangential_override {
+            self.tangential * wt
+        } else {
+            self.tangential * wt.sqrt()
+        };
+        (inertial_t.max(self.xi_par), inertial_n.max(self.xi_perp))
+    }
+}
+
 /// Secant drag coefficients `(c∥, c⊥)` per unit length (kg/(m·s)): the force per unit length is
 /// `c∥ w_t + c⊥ w_n`, for tangential and normal relative speeds `wt`, `wn` (m/s), fluid density
 /// `rho`, kinematic viscosity `nu`, fiber radius `a` and length `len` (m).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn secant_per_length(rho: f32, nu: f32, a: f32, len: f32, wt: f32, wn: f32, over: CylinderOverrides) -> (f32, f32) {
-    let d = 2.0 * a;
-    let (xi_par, xi_perp) = cox1970(rho * nu, a, len);
-    // ½ρ C d |w| with C written out so that |w| → 0 has no 0·∞: for White's law
-    // ½ρ d |w| + 5 ρ ν^(2/3) d^(1/3) |w|^(1/3); for Blasius' 0.664 π ρ d √(ν |w|/L).
-    let inertial_n = match over.normal {
-        Some(cn) => 0.5 * rho * cn * d * wn,
-        None if nu > 0.0 => 0.5 * rho * d * wn + 5.0 * rho * (nu * nu * d * wn).cbrt(),
-        None => 0.5 * rho * d * wn,
-    };
-    let inertial_t = match over.tangential {
-        Some(ct) => 0.5 * rho * ct * d * wt,
-        None if len > 0.0 => 0.664 * std::f32::consts::PI * rho * d * (nu * wt / len).sqrt(),
-        None => 0.0,
-    };
-    (inertial_t.max(xi_par), inertial_n.max(xi_perp))
+    CylinderLaw::new(rho, nu, a, len, over).secant(wt, wn)
 }
 
 #[cfg(test)]

@@ -40,7 +40,7 @@ pub mod drag_laws;
 pub mod self_induced;
 pub mod shared_relaxation;
 
-use crate::fibers::added_mass::added_mass;
+use crate::fibers::added_mass::added_mass_of;
 use crate::fibers::{dot, norm, sub, FiberSet, FiberWorkspace};
 /// The per-material coupling choices, defined with the fiber material they belong to.
 pub use crate::fibers::{DragLaw, Kernel};
@@ -264,6 +264,7 @@ fn particle_drag(
     fiber_len: f32,
     w: [f32; 3],
     undisturbed: Option<(f32, f32)>,
+    cylinder: Option<&cylinder_drag::CylinderLaw>,
 ) -> (f32, f32, [f32; 3]) {
     let mu = rho * nu;
     let r = fibers.fiber_range(f);
@@ -308,9 +309,11 @@ fn particle_drag(
                 normal: normal_cd,
                 tangential: tangential_cd,
             };
+            let own = cylinder_drag::CylinderLaw::new(rho, nu, mat.radius, fiber_len, over);
+            let cyl = cylinder.unwrap_or(&own);
             let share = share();
             let law = |ut: f32, un: f32| {
-                let (c_par, c_perp) = cylinder_drag::secant_per_length(rho, nu, mat.radius, fiber_len, ut, un, over);
+                let (c_par, c_perp) = cyl.secant(ut, un);
                 (c_par * share, c_perp * share)
             };
             let (c_par, c_perp) = match undisturbed {
@@ -396,6 +399,25 @@ pub fn couple(
                 let r = fib.fiber_range(f);
                 let kernel = fib.materials[f].kernel;
                 let len = fib.rest_fiber_length(f);
+                let cylinder = match fib.materials[f].drag {
+                    DragLaw::Cylinder {
+                        normal_cd,
+                        tangential_cd,
+                    } => {
+                        let over = cylinder_drag::CylinderOverrides {
+                            normal: normal_cd,
+                            tangential: tangential_cd,
+                        };
+                        Some(cylinder_drag::CylinderLaw::new(
+                            density,
+                            viscosity,
+                            fib.materials[f].radius,
+                            len,
+                            over,
+                        ))
+                    }
+                    _ => None,
+                };
                 // Shared fluid mass: every particle's velocity and fluid mobility first, then
                 // the relaxation with the fiber's largest `s` (see [`shared_relaxation`]).
                 let mut s_fiber = 0.0f32;
@@ -420,7 +442,6 @@ pub fn couple(
                 }
                 // The fiber's mean acceleration from its non-drag forces (internal ones cancel),
                 // along the axis with the fiber's mass, across it with its added mass too.
-                let fpos = &fib.pos[r.clone()];
                 let (mut mean_accel, mut mean_accel_perp) = ([0.0f32; 3], [0.0f32; 3]);
                 if params.integration == DragIntegration::ExponentialWithForces {
                     let (mut f_sum, mut m_sum, mut ma_sum) = ([0.0f64; 3], 0.0f64, 0.0f64);
@@ -429,7 +450,7 @@ pub fn couple(
                             f_sum[a] += force_on[p][a] as f64;
                         }
                         m_sum += fib.mass[p] as f64;
-                        ma_sum += added_mass(fib, f, p, fpos, density).0 as f64;
+                        ma_sum += added_mass_of(fib, f, p, density) as f64;
                     }
                     mean_accel = f_sum.map(|x| (x / m_sum) as f32);
                     mean_accel_perp = f_sum.map(|x| (x / (m_sum + ma_sum)) as f32);
@@ -448,11 +469,12 @@ pub fn couple(
                     let v = fib.vel[p];
                     let w = sub(u, v);
                     let self_load = correct.then(|| (along(mobility[q].1, w), dims.dx));
-                    let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w, self_load);
+                    let (c_par, c_perp, t) =
+                        particle_drag(fib, f, p, density, viscosity, len, w, self_load, cylinder.as_ref());
                     let (inv_m, inv_m_perp) = if constrained[p] {
                         (0.0, 0.0)
                     } else {
-                        let m_a = added_mass(fib, f, p, fpos, density).0;
+                        let m_a = added_mass_of(fib, f, p, density);
                         (1.0 / fib.mass[p], 1.0 / (fib.mass[p] + m_a))
                     };
                     let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };

@@ -50,6 +50,19 @@ pub fn added_mass(fib: &FiberSet, f: usize, p: usize, pos: &[[f32; 3]], rho: f32
     (m_a, [d[0] / l, d[1] / l, d[2] / l])
 }
 
+/// Per-particle added mass `m_a ℓ_p` (kg) of particle `p` of fiber `f` (the scalar of
+/// [`added_mass`], without the tangent).
+#[inline]
+pub fn added_mass_of(fib: &FiberSet, f: usize, p: usize, rho: f32) -> f32 {
+    let r = fib.fiber_range(f);
+    let mat = &fib.materials[f];
+    if r.len() < 2 || !mat.has_added_mass() || rho <= 0.0 {
+        return 0.0;
+    }
+    let left = if p > r.start { fib.rest_length[p - 1] } else { 0.0 };
+    rho * std::f32::consts::PI * mat.radius * mat.radius * 0.5 * (left + fib.rest_length[p])
+}
+
 /// Σ (m v + M_a v) over all particles (kg·m/s): the fibers' momentum with the fluid they carry.
 pub fn momentum_with_added_mass(fib: &FiberSet, rho: f32) -> [f64; 3] {
     let mut out = fib.momentum();
