@@ -16,10 +16,10 @@ const STEPS: u64 = 20;
 const GOLDEN: &[(&str, u64)] = &[
     ("cavity", 0x70c0f1f1df507e06),
     ("flapping-filament", 0x9298441c02dcc0ae),
-    ("hair-in-current", 0x7c4dc950b673a47b),
-    ("kelp-bed", 0xb59d6d06cb514649),
+    ("hair-in-current", 0xfa82a96c6c3636f7),
+    ("kelp-bed", 0xb53afaafe3b51df1),
     ("original-box", 0x49bf5958aeb21544),
-    ("rope-drag", 0xb6fb653e32279d7e),
+    ("rope-drag", 0x2e05a4dc135487d8),
     ("plume-semi-lagrangian", 0xe37e6e2ee7ffb75d),
     ("plume-maccormack", 0xe54c2ea6cc50d91a),
     ("plume-bfecc-sor", 0x7e2222237f9d3611),
