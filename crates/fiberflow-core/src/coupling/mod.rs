@@ -37,10 +37,10 @@
 
 pub mod cylinder_drag;
 pub mod drag_laws;
+mod relaxation;
 pub mod self_induced;
 pub mod shared_relaxation;
 
-use crate::fibers::added_mass::added_mass_of;
 use crate::fibers::{dot, norm, sub, FiberSet, FiberWorkspace};
 /// The per-material coupling choices, defined with the fiber material they belong to.
 pub use crate::fibers::{DragLaw, Kernel};
@@ -383,7 +383,22 @@ pub fn couple(
         shared_relaxation::spread_weights(fibers, &dims, periodic, &nodes, load);
     }
     {
-        let load = &*load;
+        let stage = relaxation::FiberStage {
+            fib: fibers,
+            vel,
+            load: &*load,
+            constrained,
+            force_on,
+            params,
+            periodic,
+            density,
+            viscosity,
+            dt,
+            cell_mass,
+            two_way,
+            shared,
+            undisturbed,
+        };
         let fib = fibers;
         let mut chunks = crate::fibers::split_by_offsets(impulse, &fib.offsets);
         let mut node_chunks = if any_peskin {
@@ -396,114 +411,7 @@ pub fn couple(
             .zip(node_chunks.par_iter_mut())
             .enumerate()
             .for_each(|(f, (out, nd))| {
-                let r = fib.fiber_range(f);
-                let kernel = fib.materials[f].kernel;
-                let len = fib.rest_fiber_length(f);
-                let cylinder = match fib.materials[f].drag {
-                    DragLaw::Cylinder {
-                        normal_cd,
-                        tangential_cd,
-                    } => {
-                        let over = cylinder_drag::CylinderOverrides {
-                            normal: normal_cd,
-                            tangential: tangential_cd,
-                        };
-                        Some(cylinder_drag::CylinderLaw::new(
-                            density,
-                            viscosity,
-                            fib.materials[f].radius,
-                            len,
-                            over,
-                        ))
-                    }
-                    _ => None,
-                };
-                // Shared fluid mass: every particle's velocity and fluid mobility first, then
-                // the relaxation with the fiber's largest `s` (see [`shared_relaxation`]).
-                let mut s_fiber = 0.0f32;
-                let mut mobility = Vec::new();
-                let correct = undisturbed && matches!(fib.materials[f].drag, DragLaw::Cylinder { .. });
-                if shared || correct {
-                    mobility.reserve(r.len());
-                    for (q, (o, p)) in out.iter_mut().zip(r.clone()).enumerate() {
-                        let node = nd.get(q).and_then(Option::as_ref);
-                        let (u, share, w2) =
-                            shared_relaxation::interpolate_loaded(vel, load, kernel, fib.pos[p], periodic, node);
-                        *o = u;
-                        let inv_m = if constrained[p] { 0.0 } else { 1.0 / fib.mass[p] };
-                        let m2 = if shared {
-                            share[0].max(share[1]).max(share[2])
-                        } else {
-                            w2
-                        };
-                        s_fiber = s_fiber.max(inv_m + m2 / cell_mass);
-                        mobility.push((m2, share));
-                    }
-                }
-                // The fiber's mean acceleration from its non-drag forces (internal ones cancel),
-                // along the axis with the fiber's mass, across it with its added mass too.
-                let (mut mean_accel, mut mean_accel_perp) = ([0.0f32; 3], [0.0f32; 3]);
-                if params.integration == DragIntegration::ExponentialWithForces {
-                    let (mut f_sum, mut m_sum, mut ma_sum) = ([0.0f64; 3], 0.0f64, 0.0f64);
-                    for p in r.clone() {
-                        for a in 0..3 {
-                            f_sum[a] += force_on[p][a] as f64;
-                        }
-                        m_sum += fib.mass[p] as f64;
-                        ma_sum += added_mass_of(fib, f, p, density) as f64;
-                    }
-                    mean_accel = f_sum.map(|x| (x / m_sum) as f32);
-                    mean_accel_perp = f_sum.map(|x| (x / (m_sum + ma_sum)) as f32);
-                }
-                for (q, (o, p)) in out.iter_mut().zip(r).enumerate() {
-                    let (u, w2) = if shared || correct {
-                        (*o, mobility[q].0)
-                    } else {
-                        let node =
-                            (kernel == Kernel::Peskin4).then(|| Peskin4Nodes::new(&vel.dims, fib.pos[p], periodic));
-                        if let Some(slot) = nd.get_mut(q) {
-                            *slot = node;
-                        }
-                        interpolate_with(vel, kernel, fib.pos[p], periodic, node.as_ref())
-                    };
-                    let v = fib.vel[p];
-                    let w = sub(u, v);
-                    let self_load = correct.then(|| (along(mobility[q].1, w), dims.dx));
-                    let (c_par, c_perp, t) =
-                        particle_drag(fib, f, p, density, viscosity, len, w, self_load, cylinder.as_ref());
-                    let (inv_m, inv_m_perp) = if constrained[p] {
-                        (0.0, 0.0)
-                    } else {
-                        let m_a = added_mass_of(fib, f, p, density);
-                        (1.0 / fib.mass[p], 1.0 / (fib.mass[p] + m_a))
-                    };
-                    let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };
-                    let s = if shared {
-                        (s_fiber, s_fiber)
-                    } else {
-                        (inv_m + inv_big_m, inv_m_perp + inv_big_m)
-                    };
-                    *o = drag_impulse((c_par, c_perp), t, w, s, params.integration, dt);
-                    if params.integration == DragIntegration::ExponentialWithForces && inv_m > 0.0 {
-                        // (c dt − g)·w∞ along each principal direction, w∞ = −ā/(c s).
-                        let at = dot(mean_accel, t);
-                        let a_par = [at * t[0], at * t[1], at * t[2]];
-                        let atp = dot(mean_accel_perp, t);
-                        let a_perp = sub(mean_accel_perp, [atp * t[0], atp * t[1], atp * t[2]]);
-                        let k = |c: f32, s: f32| {
-                            if c * s > 0.0 {
-                                let g = -(-c * s * dt).exp_m1() / s;
-                                -(c * dt - g) / (c * s)
-                            } else {
-                                0.0
-                            }
-                        };
-                        let (k_par, k_perp) = (k(c_par, s.0), k(c_perp, s.1));
-                        for a in 0..3 {
-                            o[a] += k_par * a_par[a] + k_perp * a_perp[a];
-                        }
-                    }
-                }
+                relaxation::fiber_impulses(&stage, f, out, nd);
             });
     }
     if loaded {

@@ -51,7 +51,7 @@ pub const BETA: f32 = 1.0;
 /// The largest `K c` corrected (amplification at most `1/(1 − MAX_KC)`).
 pub const MAX_KC: f32 = 0.5;
 /// Fixed-point sweeps for `w∞`.
-const SWEEPS: usize = 4;
+const SWEEPS: usize = 2;
 
 /// Self-mobility `K` (m/s per N) of a particle with load overlap `share` (`S_p`, dimensionless)
 /// at undisturbed relative speed `speed` (m/s), fluid density `rho`, viscosity `nu`, spacing `dx`,
