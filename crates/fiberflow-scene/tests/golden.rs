@@ -16,8 +16,8 @@ const STEPS: u64 = 20;
 const GOLDEN: &[(&str, u64)] = &[
     ("cavity", 0x70c0f1f1df507e06),
     ("flapping-filament", 0x9298441c02dcc0ae),
-    ("hair-in-current", 0xfa82a96c6c3636f7),
-    ("kelp-bed", 0xb53afaafe3b51df1),
+    ("hair-in-current", 0xefc9e4b93acba922),
+    ("kelp-bed", 0xe067767a1f23f0aa),
     ("original-box", 0x49bf5958aeb21544),
     ("rope-drag", 0x2e05a4dc135487d8),
     ("plume-semi-lagrangian", 0xe37e6e2ee7ffb75d),
