@@ -16,7 +16,11 @@
 //!   the kernel couples to the particle (`Σw²` averaged over the three components): the relative
 //!   velocity decays as `exp(−c·(1/m + 1/M)·dt)` along each principal direction of `C`, and
 //!   `J = (w − w⁺)/(1/m + 1/M)`. It never overshoots on either side, for any `c·dt/m`. Pinned and
-//!   driven particles have `1/m = 0` (the drive absorbs the impulse).
+//!   driven particles have `1/m = 0` (the drive absorbs the impulse). Across the axis `m`
+//!   includes the fiber's added mass ([`crate::fibers::added_mass`]).
+//!
+//! The cylinder law is evaluated at the undisturbed velocity: the particle's own self-induced
+//! velocity is estimated and added back ([`self_induced`]), so its drag does not depend on dx.
 //!
 //! Step order: [`couple`] runs after the fiber forces and before the fluid's body-force stage; it
 //! only *accumulates* (impulses into the [`FiberWorkspace`], force density into the fluid
@@ -33,6 +37,8 @@
 
 pub mod cylinder_drag;
 pub mod drag_laws;
+mod relaxation;
+pub mod self_induced;
 pub mod shared_relaxation;
 
 use crate::fibers::{dot, norm, sub, FiberSet, FiberWorkspace};
@@ -75,7 +81,7 @@ pub enum DragIntegration {
 }
 
 /// Coupling parameters.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CouplingParams {
     /// Default two-way.
     pub mode: CouplingMode,
@@ -86,6 +92,26 @@ pub struct CouplingParams {
     /// per cell. Default false: each particle relaxes against its faces' fluid as if alone.
     #[serde(default)]
     pub shared_fluid_mass: bool,
+    /// Evaluate the cylinder law at the undisturbed velocity: the particle's own self-induced
+    /// velocity added back ([`self_induced`]), so its drag does not depend on dx (two-way only).
+    /// Default true.
+    #[serde(default = "default_true")]
+    pub undisturbed_velocity: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+impl Default for CouplingParams {
+    fn default() -> Self {
+        Self {
+            mode: CouplingMode::default(),
+            integration: DragIntegration::default(),
+            shared_fluid_mass: false,
+            undisturbed_velocity: true,
+        }
+    }
 }
 
 /// What one coupling stage exchanged (N·s). `fibers + fluid + walls = 0` to round-off.
@@ -224,7 +250,9 @@ fn spread_into(
 
 /// Per-particle drag coefficients `(c∥, c⊥)` (kg/s) and unit tangent of fiber `f`, particle `p`,
 /// relative velocity `w` (m/s; only the cylinder law depends on it: its secant coefficients),
-/// fluid density `rho` (kg/m³) and kinematic viscosity `nu` (m²/s).
+/// fluid density `rho` (kg/m³) and kinematic viscosity `nu` (m²/s). `undisturbed`: the particle's
+/// load overlap along `w` and the grid spacing, to evaluate the cylinder law at the undisturbed
+/// velocity ([`self_induced`]).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn particle_drag(
@@ -235,6 +263,8 @@ fn particle_drag(
     nu: f32,
     fiber_len: f32,
     w: [f32; 3],
+    undisturbed: Option<(f32, f32)>,
+    cylinder: Option<&cylinder_drag::CylinderLaw>,
 ) -> (f32, f32, [f32; 3]) {
     let mu = rho * nu;
     let r = fibers.fiber_range(f);
@@ -279,9 +309,23 @@ fn particle_drag(
                 normal: normal_cd,
                 tangential: tangential_cd,
             };
-            let (c_par, c_perp) = cylinder_drag::secant_per_length(rho, nu, mat.radius, fiber_len, wt.abs(), wn, over);
+            let own = cylinder_drag::CylinderLaw::new(rho, nu, mat.radius, fiber_len, over);
+            let cyl = cylinder.unwrap_or(&own);
             let share = share();
-            (c_par * share, c_perp * share, t)
+            let law = |ut: f32, un: f32| {
+                let (c_par, c_perp) = cyl.secant(ut, un);
+                (c_par * share, c_perp * share)
+            };
+            let (c_par, c_perp) = match undisturbed {
+                Some((load, dx)) => self_induced::undisturbed_coefficients(
+                    wt.abs(),
+                    wn,
+                    |speed| self_induced::self_mobility(load, speed, rho, nu, dx, fiber_len),
+                    law,
+                ),
+                None => law(wt.abs(), wn),
+            };
+            (c_par, c_perp, t)
         }
     }
 }
@@ -320,8 +364,15 @@ pub fn couple(
     let mut nodes: Vec<Option<Peskin4Nodes>> = vec![None; if any_peskin { fibers.pos.len() } else { 0 }];
     // Shared fluid mass: the Peskin factors first, then every particle's weights onto the faces.
     let shared = two_way && params.shared_fluid_mass;
+    let undisturbed = two_way
+        && params.undisturbed_velocity
+        && fibers
+            .materials
+            .iter()
+            .any(|m| matches!(m.drag, DragLaw::Cylinder { .. }));
+    let loaded = shared || undisturbed;
     let load = &mut ws.face_load;
-    if shared {
+    if loaded {
         if any_peskin {
             nodes.par_iter_mut().enumerate().for_each(|(p, slot)| {
                 if fibers.materials[fibers.fiber_of(p)].kernel == Kernel::Peskin4 {
@@ -332,7 +383,22 @@ pub fn couple(
         shared_relaxation::spread_weights(fibers, &dims, periodic, &nodes, load);
     }
     {
-        let load = &*load;
+        let stage = relaxation::FiberStage {
+            fib: fibers,
+            vel,
+            load: &*load,
+            constrained,
+            force_on,
+            params,
+            periodic,
+            density,
+            viscosity,
+            dt,
+            cell_mass,
+            two_way,
+            shared,
+            undisturbed,
+        };
         let fib = fibers;
         let mut chunks = crate::fibers::split_by_offsets(impulse, &fib.offsets);
         let mut node_chunks = if any_peskin {
@@ -345,78 +411,10 @@ pub fn couple(
             .zip(node_chunks.par_iter_mut())
             .enumerate()
             .for_each(|(f, (out, nd))| {
-                let r = fib.fiber_range(f);
-                let kernel = fib.materials[f].kernel;
-                let len = fib.rest_fiber_length(f);
-                // Shared fluid mass: every particle's velocity and fluid mobility first, then
-                // the relaxation with the fiber's largest `s` (see [`shared_relaxation`]).
-                let mut s_fiber = 0.0f32;
-                let mut mobility = Vec::new();
-                if shared {
-                    mobility.reserve(r.len());
-                    for (q, (o, p)) in out.iter_mut().zip(r.clone()).enumerate() {
-                        let node = nd.get(q).and_then(Option::as_ref);
-                        let (u, w2) =
-                            shared_relaxation::interpolate_loaded(vel, load, kernel, fib.pos[p], periodic, node);
-                        *o = u;
-                        let inv_m = if constrained[p] { 0.0 } else { 1.0 / fib.mass[p] };
-                        s_fiber = s_fiber.max(inv_m + w2 / cell_mass);
-                        mobility.push(w2);
-                    }
-                }
-                // The fiber's mean acceleration from its non-drag forces (internal ones cancel).
-                let mean_accel = if params.integration == DragIntegration::ExponentialWithForces {
-                    let (mut f_sum, mut m_sum) = ([0.0f64; 3], 0.0f64);
-                    for p in r.clone() {
-                        for a in 0..3 {
-                            f_sum[a] += force_on[p][a] as f64;
-                        }
-                        m_sum += fib.mass[p] as f64;
-                    }
-                    f_sum.map(|x| (x / m_sum) as f32)
-                } else {
-                    [0.0; 3]
-                };
-                for (q, (o, p)) in out.iter_mut().zip(r).enumerate() {
-                    let (u, w2) = if shared {
-                        (*o, mobility[q])
-                    } else {
-                        let node =
-                            (kernel == Kernel::Peskin4).then(|| Peskin4Nodes::new(&vel.dims, fib.pos[p], periodic));
-                        if let Some(slot) = nd.get_mut(q) {
-                            *slot = node;
-                        }
-                        interpolate_with(vel, kernel, fib.pos[p], periodic, node.as_ref())
-                    };
-                    let v = fib.vel[p];
-                    let w = sub(u, v);
-                    let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w);
-                    let inv_m = if constrained[p] { 0.0 } else { 1.0 / fib.mass[p] };
-                    let inv_big_m = if two_way { w2 / cell_mass } else { 0.0 };
-                    let s = if shared { s_fiber } else { inv_m + inv_big_m };
-                    *o = drag_impulse((c_par, c_perp), t, w, s, params.integration, dt);
-                    if params.integration == DragIntegration::ExponentialWithForces && inv_m > 0.0 {
-                        // (c dt − g)·w∞ along each principal direction, w∞ = −ā/(c s).
-                        let at = dot(mean_accel, t);
-                        let a_par = [at * t[0], at * t[1], at * t[2]];
-                        let a_perp = sub(mean_accel, a_par);
-                        let k = |c: f32| {
-                            if c * s > 0.0 {
-                                let g = -(-c * s * dt).exp_m1() / s;
-                                -(c * dt - g) / (c * s)
-                            } else {
-                                0.0
-                            }
-                        };
-                        let (k_par, k_perp) = (k(c_par), k(c_perp));
-                        for a in 0..3 {
-                            o[a] += k_par * a_par[a] + k_perp * a_perp[a];
-                        }
-                    }
-                }
+                relaxation::fiber_impulses(&stage, f, out, nd);
             });
     }
-    if shared {
+    if loaded {
         shared_relaxation::clear_weights(fibers, &dims, periodic, &nodes, load);
     }
     for j in impulse.iter() {
@@ -433,6 +431,17 @@ pub fn couple(
         }
     }
     stats
+}
+
+/// The per-component `share` weighted by the direction of `w` (its mean when `w = 0`).
+#[inline]
+fn along(share: [f32; 3], w: [f32; 3]) -> f32 {
+    let ww = dot(w, w);
+    if ww > 0.0 {
+        (w[0] * w[0] * share[0] + w[1] * w[1] * share[1] + w[2] * w[2] * share[2]) / ww
+    } else {
+        (share[0] + share[1] + share[2]) / 3.0
+    }
 }
 
 /// Spread `−impulse/(dt·ρdx³)` of every particle onto the faces of `force` with its fiber's
@@ -509,20 +518,29 @@ fn spread_reaction(
 }
 
 /// The drag impulse (N·s) over `dt` for drag coefficients `(c∥, c⊥)` (kg/s) along and across the
-/// unit tangent `t`, relative velocity `w = u − v` and `s = 1/m + 1/M` (1/kg): each part of `w`
+/// unit tangent `t`, relative velocity `w = u − v` and `s = 1/m + 1/M` (1/kg) along and across
+/// `t` (across, `m` includes the added mass): each part of `w`
 /// relaxes exactly (`Exponential`) or is taken at its start (`Explicit`).
 #[inline]
-fn drag_impulse(c: (f32, f32), t: [f32; 3], w: [f32; 3], s: f32, integration: DragIntegration, dt: f32) -> [f32; 3] {
+fn drag_impulse(
+    c: (f32, f32),
+    t: [f32; 3],
+    w: [f32; 3],
+    s: (f32, f32),
+    integration: DragIntegration,
+    dt: f32,
+) -> [f32; 3] {
     let (c_par, c_perp) = c;
+    let (s_par, s_perp) = s;
     let wt = dot(w, t);
     let w_par = [wt * t[0], wt * t[1], wt * t[2]];
     let w_perp = sub(w, w_par);
     let (g_par, g_perp) = match integration {
         DragIntegration::Explicit => (c_par * dt, c_perp * dt),
-        DragIntegration::Exponential | DragIntegration::ExponentialWithForces if s > 0.0 => {
-            (-(-c_par * s * dt).exp_m1() / s, -(-c_perp * s * dt).exp_m1() / s)
+        DragIntegration::Exponential | DragIntegration::ExponentialWithForces => {
+            let g = |c: f32, s: f32| if s > 0.0 { -(-c * s * dt).exp_m1() / s } else { c * dt };
+            (g(c_par, s_par), g(c_perp, s_perp))
         }
-        DragIntegration::Exponential | DragIntegration::ExponentialWithForces => (c_par * dt, c_perp * dt),
     };
     [
         g_par * w_par[0] + g_perp * w_perp[0],

@@ -12,6 +12,7 @@
 //!   block-pentadiagonal; a banded Cholesky in f64 solves it in O(n) per fiber. Because `H` and `C`
 //!   have zero row sums, the step conserves the fiber's momentum exactly (up to the solve's round-off)
 //!   when no external force acts.
+//!   With added mass ([`super::added_mass`]) `M_a` joins `M` on both sides.
 //! - [`FiberIntegrator::SymplecticEuler`]: `v += J/m` once, then per substep `v += h·f/m`,
 //!   `x += h·v` with forces (damping included) re-evaluated at each substep.
 //!
@@ -27,6 +28,7 @@
 //!   fluid is physically harmless; the first-order splitting of drag and elastics is likewise
 //!   stable since each part is.
 
+use super::added_mass::added_mass;
 use super::banded::Banded;
 use super::forces::{fiber_forces_local, FiberEnvironment};
 use super::{elastic, norm, split_by_offsets, sub, Constraint, FiberIntegrator, FiberParams, FiberSet, FiberWorkspace};
@@ -65,7 +67,10 @@ pub fn integrate(
                 let hi = fib.constraints.partition_point(|c| c.particle < r.end);
                 let cons = &fib.constraints[lo..hi];
                 match params.integrator {
-                    FiberIntegrator::ImplicitEuler => implicit_euler(fib, ws, f, x, v, cons, params, time, dt, scratch),
+                    FiberIntegrator::ImplicitEuler => {
+                        let rho = env.fluid_density;
+                        implicit_euler(fib, ws, f, x, v, cons, params, rho, time, dt, scratch)
+                    }
                     FiberIntegrator::SymplecticEuler { substeps } => {
                         symplectic_euler(fib, ws, f, x, v, cons, params, env, time, dt, substeps.max(1), scratch);
                         None
@@ -103,13 +108,16 @@ fn outer(d: [f64; 3], s: f64) -> [[f64; 3]; 3] {
 }
 
 /// The implicit step's matrix `M + dt·C + dt²·H` of fiber `f`, linearized at its positions `x`
-/// (see the module doc), into `m_out`. The contact stage passes its impulses through the same matrix.
+/// (see the module doc), with the added mass of fluid of density `rho` across the axis (0: none),
+/// into `m_out`. The contact stage passes its impulses through the same matrix.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn assemble(
     fib: &FiberSet,
     ws: &FiberWorkspace,
     f: usize,
     x: &[[f32; 3]],
     penalty_stiffness: f32,
+    rho: f32,
     dt: f32,
     m_out: &mut Banded,
 ) {
@@ -125,6 +133,9 @@ pub(crate) fn assemble(
         let m = mass[i] as f64;
         for a in 0..3 {
             m_out.add_lower(3 * i + a, 3 * i + a, m);
+        }
+        if let Some(block) = added_mass_block(fib, f, r.start + i, x, rho) {
+            m_out.add_block(i, i, &block);
         }
         let c = contact[i];
         let cl = norm(c);
@@ -168,6 +179,20 @@ pub(crate) fn assemble(
     }
 }
 
+/// The added-mass tensor `M_a = m_a ℓ_p (I − t tᵀ)` of particle `p` (see [`super::added_mass`]),
+/// or `None` where it vanishes.
+fn added_mass_block(fib: &FiberSet, f: usize, p: usize, x: &[[f32; 3]], rho: f32) -> Option<[[f64; 3]; 3]> {
+    let (m_a, t) = added_mass(fib, f, p, x, rho);
+    if m_a <= 0.0 {
+        return None;
+    }
+    let mut block = outer(t.map(|e| e as f64), -(m_a as f64));
+    for (a, row) in block.iter_mut().enumerate() {
+        row[a] += m_a as f64;
+    }
+    Some(block)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn implicit_euler(
     fib: &FiberSet,
@@ -177,6 +202,7 @@ fn implicit_euler(
     v: &mut [[f32; 3]],
     cons: &[Constraint],
     params: &FiberParams,
+    rho: f32,
     time: f64,
     dt: f32,
     s: &mut Scratch,
@@ -194,8 +220,14 @@ fn implicit_euler(
         for a in 0..3 {
             s.rhs[3 * i + a] = m * v[i][a] as f64 + imp[i][a] as f64 + h * force[i][a] as f64;
         }
+        // Added mass on both sides: (M + M_a) v⁺ = (M + M_a) v + ….
+        if let Some(block) = added_mass_block(fib, f, r.start + i, x, rho) {
+            for a in 0..3 {
+                s.rhs[3 * i + a] += (0..3).map(|b| block[a][b] * v[i][b] as f64).sum::<f64>();
+            }
+        }
     }
-    assemble(fib, ws, f, x, params.penalty_stiffness, dt, &mut s.m);
+    assemble(fib, ws, f, x, params.penalty_stiffness, rho, dt, &mut s.m);
     // Prescribed particles: known velocity, eliminated symmetrically.
     let t1 = time + dt as f64;
     let mut targets: Vec<(usize, [f32; 3])> = Vec::with_capacity(cons.len());

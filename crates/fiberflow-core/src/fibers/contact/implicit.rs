@@ -73,7 +73,8 @@ pub(crate) fn prepare(
             if !active[f] || r.len() < 2 {
                 return;
             }
-            assemble(fibers, fws, f, &fibers.pos[r.clone()], penalty_stiffness, dt, m);
+            // The contact impulses act on the fiber's own mass: no added mass here.
+            assemble(fibers, fws, f, &fibers.pos[r.clone()], penalty_stiffness, 0.0, dt, m);
             let mut rhs = vec![0.0; 3 * r.len()];
             for (i, &wi) in w.iter().enumerate() {
                 if wi == 0.0 {
