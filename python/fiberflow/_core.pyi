@@ -46,6 +46,13 @@ class Fluid:
         Raises ValueError for a non-finite point."""
     def add_force(self, points: _ArrayLike, forces: _ArrayLike) -> None:
         """Spread point forces (N, (n, 3)) at ``points`` (m, (n, 3)) into the fluid; applied next step."""
+    def set_boundary_velocity(
+        self, face: str, fn: Callable[[_F32, float], _ArrayLike] | _ArrayLike
+    ) -> None:
+        """Make ``face`` a "velocity" face: ``fn(points (n, 3) m, t s) -> (n, 3) m/s`` called before
+        every substep at ``boundary_points(face)``, or an (n, 3) array of values there."""
+    def boundary_points(self, face: str) -> _F32:
+        """Boundary points (m) of u, v and w on ``face``, concatenated, (n, 3)."""
 
 class Fibers:
     """All fibers: particles in contiguous arrays; fiber f owns ``offsets[f]:offsets[f+1]``."""
@@ -58,10 +65,17 @@ class Fibers:
         """Number of particles over all fibers."""
     @property
     def positions(self) -> _F32:
-        """Particle positions (m), (n, 3)."""
+        """Particle positions (m), (n, 3); assignable (inside the domain, outside obstacles)."""
+    @positions.setter
+    def positions(self, value: _ArrayLike) -> None: ...
     @property
     def velocities(self) -> _F32:
-        """Particle velocities (m/s), (n, 3)."""
+        """Particle velocities (m/s), (n, 3); assignable."""
+    @velocities.setter
+    def velocities(self, value: _ArrayLike) -> None: ...
+    @property
+    def masses(self) -> _F32:
+        """Particle masses (kg), (n,)."""
     @property
     def offsets(self) -> npt.NDArray[np.int64]:
         """(count+1,) int64."""

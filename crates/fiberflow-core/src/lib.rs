@@ -10,7 +10,8 @@
 //!   fibers and fluid; depends on `fibers`, not the reverse), [`tracers`]: the Lagrangian side;
 //! - [`sim`]: [`Simulation::step`], the list of stages, each under a [`timing`] stage timer;
 //!   [`forcing_schedule`]: time-varying forcing;
-//! - [`observables`] and [`controls`]: figures read and changes made between steps;
+//! - [`observables`], [`controls`] and [`fiber_state`]: figures read and changes made between
+//!   steps;
 //!   [`checkpoint`]: the checksummed file that resumes a run bitwise; [`session`]: a simulation
 //!   with its time step, initial state and scene, as a front end keeps it.
 //!
@@ -20,10 +21,12 @@
 //! All quantities are SI. Parallel with rayon; results are bitwise identical for any thread count.
 
 pub mod blowup;
+pub mod boundary_driver;
 pub mod checkpoint;
 pub mod controls;
 pub mod coupling;
 pub mod error;
+pub mod fiber_state;
 pub mod fibers;
 pub mod fluid;
 pub mod forcing_schedule;

@@ -139,6 +139,8 @@ pub struct Simulation {
     pub workspace: Workspace,
     pub timers: StageTimes,
     pub diagnostics: Diagnostics,
+    /// Functions driving `"velocity"` faces, evaluated before every substep.
+    pub drivers: crate::boundary_driver::BoundaryDrivers,
 }
 
 /// The fluid geometry of `params` (cell flags of the obstacles, fixed faces of the boundaries).
@@ -174,6 +176,7 @@ impl Simulation {
             workspace,
             timers: StageTimes::default(),
             diagnostics: Diagnostics::default(),
+            drivers: Default::default(),
         })
     }
 
@@ -233,6 +236,7 @@ impl Simulation {
             &mut self.diagnostics.speed_scale,
         );
         for _ in 0..substeps {
+            self.drive_boundaries(self.state.time + f64::from(h))?;
             self.substep(h)?;
         }
         self.state.step += 1;
@@ -250,6 +254,7 @@ impl Simulation {
             workspace: ws,
             timers,
             diagnostics: diag,
+            ..
         } = self;
         let (fl, fibers, step) = (&mut state.fluid, &mut state.fibers, state.step);
         let (fp, masks, flags, bc) = (&p.fluid, &geom.masks, &geom.flags, &geom.bc);

@@ -174,8 +174,12 @@ impl DomainBoundaries {
                     (2 * axis, 2 * axis + 1)
                 };
                 let other = &self.faces[bad];
-                let msg = if matches!(other, Boundary::Inflow { .. }) {
-                    format!("inflow on a periodic axis ({} is periodic)", Face::ALL[good].name())
+                let msg = if other.prescribes_inflow() {
+                    format!(
+                        "{} on a periodic axis ({} is periodic)",
+                        boundary_name(other),
+                        Face::ALL[good].name()
+                    )
                 } else {
                     format!(
                         "periodic must be set on both faces of an axis ({} is periodic, {} is {})",
@@ -190,6 +194,14 @@ impl DomainBoundaries {
         for f in Face::ALL {
             let r = match self.get(f) {
                 Boundary::MovingWall { velocity } => finite3("velocity", *velocity),
+                Boundary::Velocity { velocity, profile, .. } => {
+                    finite3("velocity", *velocity).and_then(|()| match profile {
+                        InflowProfile::Disk { center, radius } => {
+                            finite3("center", *center).and_then(|()| positive("radius", *radius))
+                        }
+                        _ => Ok(()),
+                    })
+                }
                 Boundary::Inflow { speed, profile } => {
                     if !speed.is_finite() {
                         Err(ParamError::new("speed", format!("must be finite (got {speed})")))
@@ -215,6 +227,7 @@ fn boundary_name(b: &Boundary) -> &'static str {
         Boundary::Inflow { .. } => "inflow",
         Boundary::Outflow => "outflow",
         Boundary::Periodic => "periodic",
+        Boundary::Velocity { .. } => "velocity",
     }
 }
 
@@ -369,8 +382,43 @@ impl SimParams {
                 }
             }
         }
-        Ok(())
+        check_net_inflow(&self.grid, &self.boundaries, &self.obstacles)
     }
+}
+
+/// Relative tolerance on the net boundary flux of a closed box: f32 round-off of the face
+/// velocities, summed in f64.
+const NET_FLUX_RTOL: f64 = 1e-5;
+
+/// A box without an outflow face must take in as much fluid as it gives out: refuse a net
+/// boundary flux beyond round-off (see [`crate::fluid::net_flux`]), naming the faces.
+pub(crate) fn check_net_inflow(grid: &GridDims, bc: &DomainBoundaries, obstacles: &[Obstacle]) -> Checked {
+    if bc.has_open_face() {
+        return Ok(());
+    }
+    let (per_face, gross) = crate::fluid::net_flux::boundary_inflow(grid, bc, obstacles);
+    let net: f64 = per_face.iter().sum();
+    if net.abs() <= NET_FLUX_RTOL * gross {
+        return Ok(());
+    }
+    let faces: Vec<String> = Face::ALL
+        .iter()
+        .filter(|f| per_face[**f as usize] != 0.0)
+        .map(|f| format!("{} {:+.4e}", f.name(), per_face[*f as usize]))
+        .collect();
+    let first = Face::ALL
+        .into_iter()
+        .find(|f| per_face[*f as usize] != 0.0)
+        .unwrap_or(Face::XMin);
+    Err(ParamError::new(
+        format!("boundaries.{}", first.name()),
+        format!(
+            "the domain has no outflow face, but its boundary brings in a net {net:.4e} m³/s \
+             ({} m³/s into the domain); the fluid cannot be incompressible: make a face \
+             \"outflow\" or balance the fluxes",
+            faces.join(", ")
+        ),
+    ))
 }
 
 #[cfg(test)]
@@ -475,5 +523,51 @@ mod tests {
         assert_eq!(p.validate().unwrap_err().path, "fibers.integrator.substeps");
         p.fibers.integrator = FiberIntegrator::SymplecticEuler { substeps: 10_001 };
         assert!(p.validate().is_err());
+    }
+
+    fn inflow(speed: f32) -> Boundary {
+        Boundary::Inflow {
+            speed,
+            profile: InflowProfile::Uniform,
+        }
+    }
+
+    #[test]
+    fn a_closed_box_with_net_inflow_is_refused_with_its_flux() {
+        let mut p = params();
+        p.boundaries.set(Face::XMin, inflow(0.5));
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.path, "boundaries.x_min");
+        // 0.5 m/s through an 8 cm × 8 cm face: 3.2e-3 m³/s.
+        assert!(e.message.contains("3.2000e-3 m³/s"), "{e}");
+        assert!(e.message.contains("x_min +3.2000e-3"), "{e}");
+        // An outflow face lets it out.
+        p.boundaries.set(Face::XMax, Boundary::Outflow);
+        assert_eq!(p.validate(), Ok(()));
+    }
+
+    #[test]
+    fn balanced_inflow_and_suction_in_a_closed_box_are_accepted() {
+        let mut p = params();
+        p.boundaries.set(Face::XMin, inflow(0.5));
+        // x_max "inflow" of −0.5 m/s draws the same flux out.
+        p.boundaries.set(Face::XMax, inflow(-0.5));
+        assert_eq!(p.validate(), Ok(()));
+        p.boundaries.set(Face::XMax, inflow(-0.4));
+        let e = p.validate().unwrap_err();
+        // Net 0.1 m/s × 64 cm².
+        assert!(e.message.contains("net 6.4000e-4 m³/s"), "{e}");
+        assert!(e.message.contains("x_max -2.5600e-3"), "{e}");
+    }
+
+    #[test]
+    fn inflow_blocked_by_an_obstacle_brings_no_flux() {
+        let mut p = params();
+        p.boundaries.set(Face::ZMin, inflow(1.0));
+        p.obstacles = vec![Obstacle::Box {
+            min: [-1.0, -1.0, -1.0],
+            max: [1.0, 1.0, 0.015],
+        }];
+        assert_eq!(p.validate(), Ok(()));
     }
 }

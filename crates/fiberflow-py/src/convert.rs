@@ -1,9 +1,9 @@
 //! Rust values → Python dicts and arrays: the scene summary, boundaries, obstacles, the last
 //! step's diagnostics, and NumPy arrays in C order `[i, j, k]` (or `(n, 3)` rows).
 
-use fiberflow_core::grid::{Boundary, InflowProfile, Obstacle};
+use fiberflow_core::grid::{Boundary, Obstacle};
 use fiberflow_core::Simulation as CoreSim;
-use fiberflow_scene::format::{BoundarySpec, ObstacleSpec, ProfileKind};
+use fiberflow_scene::format::{BoundarySpec, ObstacleSpec};
 use fiberflow_scene::{layout, Built};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::IntoPyArray;
@@ -72,31 +72,7 @@ pub fn boundaries<'py>(py: Python<'py>, faces: &[Boundary; 6]) -> PyResult<Bound
     let out = PyDict::new(py);
     let names = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
     for (name, b) in names.iter().zip(faces) {
-        let spec = match *b {
-            Boundary::NoSlip => BoundarySpec::NoSlip,
-            Boundary::FreeSlip => BoundarySpec::FreeSlip,
-            Boundary::MovingWall { velocity } => BoundarySpec::MovingWall {
-                velocity: velocity.map(decimal),
-            },
-            Boundary::Inflow { speed, ref profile } => {
-                let (profile, center, radius) = match *profile {
-                    InflowProfile::Uniform => (ProfileKind::Uniform, None, None),
-                    InflowProfile::Parabolic => (ProfileKind::Parabolic, None, None),
-                    InflowProfile::Disk { center, radius } => {
-                        (ProfileKind::Disk, Some(center.map(decimal)), Some(decimal(radius)))
-                    }
-                };
-                let speed = decimal(speed);
-                BoundarySpec::Inflow {
-                    speed,
-                    profile,
-                    center,
-                    radius,
-                }
-            }
-            Boundary::Outflow => BoundarySpec::Outflow,
-            Boundary::Periodic => BoundarySpec::Periodic,
-        };
+        let spec = BoundarySpec::from_core(b);
         out.set_item(name, pythonize(py, &spec)?)?;
     }
     Ok(out)

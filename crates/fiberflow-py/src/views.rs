@@ -3,6 +3,7 @@
 
 use crate::convert::{field, rows, vector};
 use crate::sim::{sim_err, Simulation};
+use fiberflow_core::grid::Face;
 use fiberflow_core::Session;
 use fiberflow_scene::layout;
 use numpy::ndarray::Array4;
@@ -100,6 +101,44 @@ impl Fluid {
         let mut s = self.0.get().lock()?;
         s.sim.add_point_forces(&pts, &fs).map_err(sim_err)
     }
+    /// Prescribe `face`'s velocity (it becomes a "velocity" face): `f(points (n, 3) m, t s) -> (n, 3)
+    /// m/s`, called before every substep at the face's `boundary_points`, or an (n, 3) array there.
+    fn set_boundary_velocity(&self, face: &str, f: &Bound<'_, PyAny>) -> PyResult<()> {
+        let face = Face::parse(face).map_err(sim_err)?;
+        if !f.is_callable() {
+            let values = rows_in(f, "set_boundary_velocity: values")?;
+            return self
+                .0
+                .get()
+                .lock()?
+                .sim
+                .set_boundary_values(face, &values)
+                .map_err(sim_err);
+        }
+        let f = f.clone().unbind();
+        let call = move |p: &[[f32; 3]], t: f64| {
+            Python::with_gil(|py| rows_in(&f.call1(py, (rows(py, p), t))?.into_bound(py), "the returned velocity"))
+                .map_err(|e| e.to_string())
+        };
+        self.0
+            .get()
+            .lock()?
+            .sim
+            .set_boundary_velocity_fn(face, Box::new(call))
+            .map_err(sim_err)
+    }
+    /// Boundary points (m) of u, v and w on `face`, concatenated; float32 (n, 3).
+    fn boundary_points<'py>(&self, py: Python<'py>, face: &str) -> PyResult<Bound<'py, PyAny>> {
+        Ok(rows(
+            py,
+            &self
+                .0
+                .get()
+                .lock()?
+                .sim
+                .boundary_points(Face::parse(face).map_err(sim_err)?),
+        ))
+    }
 }
 
 /// The fibers of a simulation (all in contiguous arrays with an offsets array).
@@ -111,10 +150,14 @@ properties! { Fibers, |this, s, py| this.0.get().lock();
     count: s.sim.state.fibers.fiber_count();
     /// Number of particles over all fibers.
     particle_count: s.sim.state.fibers.particle_count();
-    /// Particle positions (m), float32 (n, 3).
-    positions: rows(py, &s.sim.state.fibers.pos);
-    /// Particle velocities (m/s), float32 (n, 3).
-    velocities: rows(py, &s.sim.state.fibers.vel);
+    /// Particle positions (m), float32 (n, 3); assignable (inside the domain, outside obstacles).
+    positions: rows(py, &s.sim.state.fibers.pos)
+        => set_positions(a: &Bound<'_, PyAny>) s.sim.set_fiber_positions(&rows_in(a, "fibers.positions")?).map_err(sim_err);
+    /// Particle velocities (m/s), float32 (n, 3); assignable.
+    velocities: rows(py, &s.sim.state.fibers.vel)
+        => set_velocities(a: &Bound<'_, PyAny>) s.sim.set_fiber_velocities(&rows_in(a, "fibers.velocities")?).map_err(sim_err);
+    /// Particle masses (kg), float32 (n,).
+    masses: vector(py, s.sim.state.fibers.mass.clone());
     /// Fiber `f` owns particles `offsets[f]..offsets[f+1]`; int64 (count+1,).
     offsets: {
         let o = &s.sim.state.fibers.offsets;

@@ -6,8 +6,10 @@
 //! touched by the pressure projection. Outflow faces are open: the pressure outside is 0 Pa
 //! (Dirichlet), so the projection decides their velocity. Periodic faces wrap to the opposite side.
 
+use super::boundary_values::FaceValues;
 use super::mac::GridDims;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// The six domain faces, indexed `2·axis + side` (side 0 = low, 1 = high).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -30,6 +32,14 @@ impl Face {
     }
     pub fn name(self) -> &'static str {
         ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"][self as usize]
+    }
+    /// The face called `name` (`"x_min"` … `"z_max"`).
+    pub fn parse(name: &str) -> crate::SimResult<Face> {
+        Face::ALL.into_iter().find(|f| f.name() == name).ok_or_else(|| {
+            crate::SimError::InvalidParameter(format!(
+                "unknown face {name:?} (one of x_min, x_max, y_min, y_max, z_min, z_max)"
+            ))
+        })
     }
 }
 
@@ -64,6 +74,17 @@ pub enum Boundary {
     Outflow,
     /// Wraps to the opposite face; both faces of an axis must be periodic.
     Periodic,
+    /// A full prescribed velocity (m/s, normal and tangential): `velocity` times the profile's
+    /// shape (1 for uniform, `16·s(1−s)·t(1−t)` for parabolic, 1 inside the disk and 0 outside).
+    /// The normal component is the projection's Neumann data, the tangential ones the
+    /// viscosity's Dirichlet data. `values`, when set at run time, replaces the profile point by
+    /// point (see [`FaceValues`]); it is derived state and never serialized.
+    Velocity {
+        velocity: [f32; 3],
+        profile: InflowProfile,
+        #[serde(skip)]
+        values: Option<Arc<FaceValues>>,
+    },
 }
 
 impl Boundary {
@@ -71,11 +92,15 @@ impl Boundary {
     pub fn fixes_normal(&self) -> bool {
         !matches!(self, Boundary::Outflow | Boundary::Periodic)
     }
+    /// Whether this face may prescribe a non-zero normal velocity (a flux through the face).
+    pub fn prescribes_inflow(&self) -> bool {
+        matches!(self, Boundary::Inflow { .. } | Boundary::Velocity { .. })
+    }
     /// Whether tangential velocity is no-slip-like (ghost value mirrors to the wall velocity).
     pub fn is_no_slip(&self) -> bool {
         matches!(
             self,
-            Boundary::NoSlip | Boundary::MovingWall { .. } | Boundary::Inflow { .. }
+            Boundary::NoSlip | Boundary::MovingWall { .. } | Boundary::Inflow { .. } | Boundary::Velocity { .. }
         )
     }
 }
@@ -134,6 +159,22 @@ impl DomainBoundaries {
                     }
                 };
                 sign * mag
+            }
+            Boundary::Velocity { values: Some(v), .. } => v.at(comp, pos),
+            Boundary::Velocity { velocity, profile, .. } => {
+                let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+                let s = (pos[a1] / extent[a1]).clamp(0.0, 1.0);
+                let t = (pos[a2] / extent[a2]).clamp(0.0, 1.0);
+                let shape = match profile {
+                    InflowProfile::Uniform => 1.0,
+                    InflowProfile::Parabolic => 16.0 * s * (1.0 - s) * t * (1.0 - t),
+                    InflowProfile::Disk { center, radius } => {
+                        let d1 = pos[a1] - center[a1];
+                        let d2 = pos[a2] - center[a2];
+                        f32::from(u8::from(d1 * d1 + d2 * d2 <= radius * radius))
+                    }
+                };
+                velocity[comp] * shape
             }
             _ => 0.0,
         }

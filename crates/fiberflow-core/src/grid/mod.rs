@@ -2,12 +2,14 @@
 //! interpolation/spreading kernels that connect grid and particles ([`interp`]); the loops the
 //! fluid solvers share sit in `kernels` (face bits, wrap-around neighbours, deterministic
 //! reductions, slab passes).
+pub mod boundary_values;
 pub mod flags;
 pub mod interp;
 pub(crate) mod kernels;
 pub mod mac;
 pub mod peskin_delta;
 
+pub use boundary_values::FaceValues;
 pub use flags::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, InflowProfile, Obstacle};
 pub use interp::{
     face_velocity_row, sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8, VelocitySampler,

@@ -108,6 +108,30 @@ pub fn n_key(d: &Domain) -> Vec<Seg> {
     }
 }
 
+fn profile(
+    kind: ProfileKind,
+    center: &Option<[f64; 3]>,
+    radius: &Option<f64>,
+    path: &[Seg],
+) -> Result<InflowProfile, Invalid> {
+    Ok(match (kind, center, radius) {
+        (ProfileKind::Disk, Some(c), Some(r)) => InflowProfile::Disk {
+            center: single3(*c, keys(path, &["center"]))?,
+            radius: single(*r, keys(path, &["radius"]))?,
+        },
+        (ProfileKind::Disk, None, _) => return err(keys(path, &["profile"]), "profile \"disk\" needs `center`"),
+        (ProfileKind::Disk, _, None) => return err(keys(path, &["profile"]), "profile \"disk\" needs `radius`"),
+        (_, Some(_), _) | (_, _, Some(_)) => {
+            return err(
+                keys(path, &["profile"]),
+                "`center` and `radius` need profile = \"disk\"",
+            )
+        }
+        (ProfileKind::Parabolic, None, None) => InflowProfile::Parabolic,
+        (ProfileKind::Uniform, None, None) => InflowProfile::Uniform,
+    })
+}
+
 fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
     Ok(match spec {
         BoundarySpec::NoSlip => Boundary::NoSlip,
@@ -117,35 +141,23 @@ fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
         },
         BoundarySpec::Inflow {
             speed,
-            profile,
+            profile: kind,
             center,
             radius,
-        } => {
-            let profile = match (profile, center, radius) {
-                (ProfileKind::Disk, Some(c), Some(r)) => InflowProfile::Disk {
-                    center: single3(*c, keys(path, &["center"]))?,
-                    radius: single(*r, keys(path, &["radius"]))?,
-                },
-                (ProfileKind::Disk, None, _) => {
-                    return err(keys(path, &["profile"]), "profile \"disk\" needs `center`")
-                }
-                (ProfileKind::Disk, _, None) => {
-                    return err(keys(path, &["profile"]), "profile \"disk\" needs `radius`")
-                }
-                (_, Some(_), _) | (_, _, Some(_)) => {
-                    return err(
-                        keys(path, &["profile"]),
-                        "`center` and `radius` need profile = \"disk\"",
-                    )
-                }
-                (ProfileKind::Parabolic, None, None) => InflowProfile::Parabolic,
-                (ProfileKind::Uniform, None, None) => InflowProfile::Uniform,
-            };
-            Boundary::Inflow {
-                speed: single(*speed, keys(path, &["speed"]))?,
-                profile,
-            }
-        }
+        } => Boundary::Inflow {
+            profile: profile(*kind, center, radius, path)?,
+            speed: single(*speed, keys(path, &["speed"]))?,
+        },
+        BoundarySpec::Velocity {
+            velocity,
+            profile: kind,
+            center,
+            radius,
+        } => Boundary::Velocity {
+            profile: profile(*kind, center, radius, path)?,
+            velocity: single3(*velocity, keys(path, &["velocity"]))?,
+            values: None,
+        },
         BoundarySpec::Outflow => Boundary::Outflow,
         BoundarySpec::Periodic => Boundary::Periodic,
     })

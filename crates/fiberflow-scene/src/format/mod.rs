@@ -203,6 +203,22 @@ pub enum BoundarySpec {
     Outflow,
     /// Wraps around to the opposite face; both faces of the axis must be periodic.
     Periodic,
+    /// A full prescribed velocity, normal and tangential (e.g. an exact solution's or a measured
+    /// inlet's); from Python it can vary over the face and in time
+    /// (`sim.fluid.set_boundary_velocity`). With no outflow face the net flux must be zero.
+    Velocity {
+        /// Velocity (m/s, world axes) at the profile's peak.
+        velocity: [f64; 3],
+        /// Shape over the face, as for an inflow: "uniform" (default), "parabolic" or "disk".
+        #[serde(default)]
+        profile: ProfileKind,
+        /// Disk centre (m, world coordinates). Disk only.
+        #[serde(default)]
+        center: Option<[f64; 3]>,
+        /// Disk radius (m). Disk only.
+        #[serde(default)]
+        radius: Option<f64>,
+    },
 }
 
 impl BoundarySpec {
@@ -214,6 +230,48 @@ impl BoundarySpec {
             BoundarySpec::Inflow { .. } => "inflow",
             BoundarySpec::Outflow => "outflow",
             BoundarySpec::Periodic => "periodic",
+            BoundarySpec::Velocity { .. } => "velocity",
+        }
+    }
+
+    /// The scene-format form of a core boundary (the inverse of the scene's conversion).
+    pub fn from_core(b: &fiberflow_core::grid::Boundary) -> Self {
+        use fiberflow_core::grid::{Boundary, InflowProfile};
+        // The shortest decimal that round-trips the f32 (0.1, not 0.10000000149).
+        let decimal = |x: f32| x.to_string().parse().unwrap_or(f64::from(x));
+        let profile_of = |p: &InflowProfile| match *p {
+            InflowProfile::Uniform => (ProfileKind::Uniform, None, None),
+            InflowProfile::Parabolic => (ProfileKind::Parabolic, None, None),
+            InflowProfile::Disk { center, radius } => {
+                (ProfileKind::Disk, Some(center.map(decimal)), Some(decimal(radius)))
+            }
+        };
+        match b {
+            Boundary::NoSlip => BoundarySpec::NoSlip,
+            Boundary::FreeSlip => BoundarySpec::FreeSlip,
+            Boundary::MovingWall { velocity } => BoundarySpec::MovingWall {
+                velocity: velocity.map(decimal),
+            },
+            Boundary::Inflow { speed, profile } => {
+                let (profile, center, radius) = profile_of(profile);
+                BoundarySpec::Inflow {
+                    speed: decimal(*speed),
+                    profile,
+                    center,
+                    radius,
+                }
+            }
+            Boundary::Outflow => BoundarySpec::Outflow,
+            Boundary::Periodic => BoundarySpec::Periodic,
+            Boundary::Velocity { velocity, profile, .. } => {
+                let (profile, center, radius) = profile_of(profile);
+                BoundarySpec::Velocity {
+                    velocity: velocity.map(decimal),
+                    profile,
+                    center,
+                    radius,
+                }
+            }
         }
     }
 }
