@@ -70,7 +70,7 @@ def test_a_driven_velocity_face_is_evaluated_at_its_points_every_substep() -> No
         return v
 
     sim.fluid.set_boundary_velocity("x_min", inlet)
-    assert sim.summary()["boundaries"]["x_min"]["type"] == "velocity"
+    assert sim.boundaries["x_min"]["type"] == "velocity"
     pts = sim.fluid.boundary_points("x_min")
     assert pts.shape == (8 * 8 + 8 * 9 + 9 * 8, 3)
     sim.step(2)
@@ -97,3 +97,40 @@ def test_a_closed_box_driven_with_net_inflow_is_refused_at_the_step_in_one_line(
     sim.step(1)
     with pytest.raises(ValueError, match="unknown face"):
         sim.fluid.set_boundary_velocity("left", inflow)
+
+
+GOOD = """\
+[domain]
+size = [0.08, 0.08, 0.08]
+resolution = [8, 8, 8]
+
+[time]
+dt = 0.01
+end = 0.05
+"""
+
+
+def test_a_velocity_face_from_a_table_file_beside_the_scene_is_interpolated(tmp_path: Path) -> None:
+    rows = ["x,y,z,u,v,w"] + [f"0,{y},{z},{0.01 + 0.1 * y},0,{0.2 * z}" for y in (0.0, 0.08) for z in (0.0, 0.08)]
+    (tmp_path / "inlet.csv").write_text("\n".join(rows) + "\n")
+    scene = tmp_path / "table.toml"
+    scene.write_text(GOOD + '[boundaries]\nx_min = { type = "velocity", table = "inlet.csv" }\n'
+                     'x_max = { type = "outflow" }\n')
+    assert main(["check", str(scene)]) == 0
+    sim = fiberflow.load(scene)
+    y = (np.arange(8) + 0.5) * 0.01
+    # The normal component at the face centres: the table's bilinear (here linear) value.
+    assert np.allclose(sim.fluid.u[0], np.repeat((0.01 + 0.1 * y)[:, None], 8, axis=1), atol=1e-6)
+
+
+@pytest.mark.parametrize("face, ok", [('y_max = { type = "velocity", velocity = [0.01, 0.0, 0.0] }', True),
+                                      ('y_max = { type = "velocity", velocity = [0.0, -0.01, 0.0] }', False),
+                                      ('y_max = { type = "velocity" }', False)])
+def test_a_constant_velocity_face_in_a_closed_box_is_accepted_only_without_net_flux(
+        face: str, ok: bool, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scene = tmp_path / "lid.toml"
+    scene.write_text(GOOD + "[boundaries]\n" + face + "\n")
+    assert main(["check", str(scene)]) == (0 if ok else 2)
+    if not ok:
+        err = capsys.readouterr().err
+        assert "boundaries.y_max" in err and len([ln for ln in err.splitlines() if ln.strip()]) == 1, err

@@ -52,6 +52,8 @@ pub fn scene_speed_scale(params: &SimParams, fibers: &FiberSet, fluid_vel: &MacV
         match params.boundaries.get(f) {
             Boundary::Inflow { speed, .. } => u = u.max(speed.abs()),
             Boundary::MovingWall { velocity } => u = u.max(crate::fibers::norm(*velocity)),
+            Boundary::Velocity { table: Some(tb), .. } => u = u.max(tb.max_speed()),
+            Boundary::Velocity { velocity, .. } => u = u.max(crate::fibers::norm(*velocity)),
             _ => {}
         }
     }

@@ -121,6 +121,7 @@ impl Simulation {
             Boundary::Velocity {
                 velocity: [0.0; 3],
                 profile: InflowProfile::Uniform,
+                table: None,
                 values: None,
             },
         );

@@ -194,6 +194,7 @@ impl DomainBoundaries {
         for f in Face::ALL {
             let r = match self.get(f) {
                 Boundary::MovingWall { velocity } => finite3("velocity", *velocity),
+                Boundary::Velocity { table: Some(tb), .. } => tb.validate().map_err(|e| ParamError::new("table", e)),
                 Boundary::Velocity { velocity, profile, .. } => {
                     finite3("velocity", *velocity).and_then(|()| match profile {
                         InflowProfile::Disk { center, radius } => {

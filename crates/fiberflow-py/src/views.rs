@@ -105,14 +105,11 @@ impl Fluid {
     /// m/s`, called before every substep at the face's `boundary_points`, or an (n, 3) array there.
     fn set_boundary_velocity(&self, face: &str, f: &Bound<'_, PyAny>) -> PyResult<()> {
         let face = Face::parse(face).map_err(sim_err)?;
+        let mut s = self.0.get().lock()?;
         if !f.is_callable() {
-            let values = rows_in(f, "set_boundary_velocity: values")?;
-            return self
-                .0
-                .get()
-                .lock()?
+            return s
                 .sim
-                .set_boundary_values(face, &values)
+                .set_boundary_values(face, &rows_in(f, "set_boundary_velocity: values")?)
                 .map_err(sim_err);
         }
         let f = f.clone().unbind();
@@ -120,24 +117,12 @@ impl Fluid {
             Python::with_gil(|py| rows_in(&f.call1(py, (rows(py, p), t))?.into_bound(py), "the returned velocity"))
                 .map_err(|e| e.to_string())
         };
-        self.0
-            .get()
-            .lock()?
-            .sim
-            .set_boundary_velocity_fn(face, Box::new(call))
-            .map_err(sim_err)
+        s.sim.set_boundary_velocity_fn(face, Box::new(call)).map_err(sim_err)
     }
     /// Boundary points (m) of u, v and w on `face`, concatenated; float32 (n, 3).
     fn boundary_points<'py>(&self, py: Python<'py>, face: &str) -> PyResult<Bound<'py, PyAny>> {
-        Ok(rows(
-            py,
-            &self
-                .0
-                .get()
-                .lock()?
-                .sim
-                .boundary_points(Face::parse(face).map_err(sim_err)?),
-        ))
+        let face = Face::parse(face).map_err(sim_err)?;
+        Ok(rows(py, &self.0.get().lock()?.sim.boundary_points(face)))
     }
 }
 

@@ -226,15 +226,42 @@ fn json_message(text: &str, e: &serde_json::Error) -> String {
 /// Parse and check a TOML scene, and build the simulation's parameters and initial state.
 pub fn load_toml(text: &str, source: &str) -> Result<(Scene, Built), SceneError> {
     let scene = parse_toml(text, source)?;
-    let built = build(&scene, default_name(source)).map_err(|inv| located(source, Text::Toml(text), inv))?;
+    let built = build(&resolve_table_paths(&scene, source), default_name(source))
+        .map_err(|inv| located(source, Text::Toml(text), inv))?;
     Ok((scene, built))
 }
 
 /// Parse and check a JSON scene and build it.
 pub fn load_json(text: &str, source: &str) -> Result<(Scene, Built), SceneError> {
     let scene = parse_json(text, source)?;
-    let built = build(&scene, default_name(source)).map_err(|inv| located(source, Text::Json, inv))?;
+    let built = build(&resolve_table_paths(&scene, source), default_name(source))
+        .map_err(|inv| located(source, Text::Json, inv))?;
     Ok((scene, built))
+}
+
+/// The scene with each relative `table` path of a `"velocity"` face taken from the directory of
+/// the scene file `source` (unchanged for a scene that is not a file, `<string>` and the like).
+pub fn resolve_table_paths(scene: &Scene, source: &str) -> Scene {
+    let mut s = scene.clone();
+    let dir = std::path::Path::new(source)
+        .parent()
+        .filter(|_| !source.starts_with('<'));
+    let b = &mut s.boundaries;
+    for spec in [
+        &mut b.x_min,
+        &mut b.x_max,
+        &mut b.y_min,
+        &mut b.y_max,
+        &mut b.z_min,
+        &mut b.z_max,
+    ] {
+        if let (Some(format::BoundarySpec::Velocity { table: Some(t), .. }), Some(dir)) = (spec, dir) {
+            if std::path::Path::new(t.as_str()).is_relative() {
+                *t = dir.join(&*t).to_string_lossy().into_owned();
+            }
+        }
+    }
+    s
 }
 
 /// A scene's name when it does not set one: the file stem.

@@ -10,9 +10,14 @@
 //! viscosity's ghost values `u_ghost = 2 u_wall − u_inside`. Points are ordered with the first
 //! in-plane axis `a1 = (b + 1) mod 3` fastest, then `a2 = (b + 2) mod 3`; the three components'
 //! lists follow each other (u, v, w) in [`face_points`].
+//!
+//! A [`VelocityTable`] is the other way to vary a face's velocity over the face: values given on
+//! a tensor grid of the face's in-plane coordinates (a measured inlet profile), interpolated
+//! bilinearly and held constant beyond the table's edges.
 
 use super::flags::Face;
 use super::mac::GridDims;
+use serde::{Deserialize, Serialize};
 
 /// In-plane point counts `[along a1, along a2]` of component `comp` on `face`.
 pub fn plane_shape(dims: &GridDims, face: Face, comp: usize) -> [usize; 2] {
@@ -98,9 +103,144 @@ impl FaceValues {
     }
 }
 
+/// Velocities (m/s) on a tensor grid of a face's in-plane world coordinates `s` (along
+/// `a1 = (b + 1) mod 3`) and `t` (along `a2 = (b + 2) mod 3`), `values[i + s.len()·j]` at
+/// `(s[i], t[j])`; both coordinate lists strictly increasing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VelocityTable {
+    pub s: Vec<f32>,
+    pub t: Vec<f32>,
+    pub values: Vec<[f32; 3]>,
+}
+
+/// Bilinear weight position of `x` in the increasing list `xs`: the lower index and the weight of
+/// the upper one, clamped to the ends.
+fn bracket(xs: &[f32], x: f32) -> (usize, f32) {
+    if xs.len() < 2 || x <= xs[0] {
+        return (0, 0.0);
+    }
+    let last = xs.len() - 1;
+    if x >= xs[last] {
+        return (last - 1, 1.0);
+    }
+    let i = xs.partition_point(|&v| v <= x) - 1;
+    (i, (x - xs[i]) / (xs[i + 1] - xs[i]))
+}
+
+impl VelocityTable {
+    /// The table from rows `(s, t, u, v, w)` that cover every pair of their distinct `s` and `t`
+    /// exactly once.
+    pub fn from_rows(rows: &[[f64; 5]]) -> Result<Self, String> {
+        let distinct = |c: usize| {
+            let mut v: Vec<f64> = rows.iter().map(|r| r[c]).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let (s, t) = (distinct(0), distinct(1));
+        if rows.is_empty() || s.len() * t.len() != rows.len() {
+            return Err(format!(
+                "the rows must cover a grid of their distinct coordinates once each ({} × {} points, {} rows)",
+                s.len(),
+                t.len(),
+                rows.len()
+            ));
+        }
+        let mut values = vec![None; rows.len()];
+        for r in rows {
+            let i = s.partition_point(|&x| x < r[0]);
+            let j = t.partition_point(|&x| x < r[1]);
+            let slot = &mut values[i + s.len() * j];
+            if slot.is_some() {
+                return Err(format!("the point ({}, {}) is given twice", r[0], r[1]));
+            }
+            *slot = Some([r[2] as f32, r[3] as f32, r[4] as f32]);
+        }
+        let table = Self {
+            s: s.iter().map(|&x| x as f32).collect(),
+            t: t.iter().map(|&x| x as f32).collect(),
+            values: values.into_iter().map(|v| v.expect("every slot filled")).collect(),
+        };
+        table.validate()?;
+        Ok(table)
+    }
+
+    /// Finite values, strictly increasing coordinates, one value per grid point.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.s.is_empty() || self.t.is_empty() || self.values.len() != self.s.len() * self.t.len() {
+            return Err(format!(
+                "needs {} × {} values (got {})",
+                self.s.len(),
+                self.t.len(),
+                self.values.len()
+            ));
+        }
+        for xs in [&self.s, &self.t] {
+            if xs.iter().any(|x| !x.is_finite()) || xs.windows(2).any(|w| w[1] <= w[0]) {
+                return Err("the coordinates must be finite and distinct in f32".into());
+            }
+        }
+        if self.values.iter().flatten().any(|x| !x.is_finite()) {
+            return Err("the velocities must be finite".into());
+        }
+        Ok(())
+    }
+
+    /// The velocity (m/s) at in-plane coordinates `(s, t)`, bilinear inside, constant beyond.
+    pub fn at(&self, s: f32, t: f32) -> [f32; 3] {
+        let ((i, ws), (j, wt)) = (bracket(&self.s, s), bracket(&self.t, t));
+        let n = self.s.len();
+        let get = |di: usize, dj: usize| {
+            let (ii, jj) = ((i + di).min(n - 1), (j + dj).min(self.t.len() - 1));
+            self.values[ii + n * jj]
+        };
+        let (v00, v10, v01, v11) = (get(0, 0), get(1, 0), get(0, 1), get(1, 1));
+        std::array::from_fn(|c| {
+            let lo = v00[c] + ws * (v10[c] - v00[c]);
+            let hi = v01[c] + ws * (v11[c] - v01[c]);
+            lo + wt * (hi - lo)
+        })
+    }
+
+    /// Largest speed (m/s) in the table.
+    pub fn max_speed(&self) -> f32 {
+        self.values
+            .iter()
+            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+            .fold(0.0, f32::max)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A table of a bilinear field reproduces it exactly inside and holds the edge value outside.
+    #[test]
+    fn a_velocity_table_interpolates_bilinear_fields_exactly() {
+        let f = |s: f64, t: f64| [1.0 + 2.0 * s - t + 0.5 * s * t, -s, t];
+        let mut rows = Vec::new();
+        for &t in &[0.0, 0.5, 2.0] {
+            for &s in &[1.0, 0.0, 0.25] {
+                let v = f(s, t);
+                rows.push([s, t, v[0], v[1], v[2]]);
+            }
+        }
+        let tb = VelocityTable::from_rows(&rows).unwrap();
+        assert_eq!(tb.s, [0.0, 0.25, 1.0]);
+        for (s, t) in [(0.1f32, 0.3f32), (0.7, 1.9), (0.25, 0.5)] {
+            let want = f(s as f64, t as f64);
+            let got = tb.at(s, t);
+            for c in 0..3 {
+                assert!((got[c] as f64 - want[c]).abs() < 1e-5, "{s} {t}: {got:?} vs {want:?}");
+            }
+        }
+        assert_eq!(tb.at(5.0, -1.0), tb.at(1.0, 0.0));
+        assert!(VelocityTable::from_rows(&rows[1..]).is_err());
+        let mut twice = rows.clone();
+        twice[0] = twice[1];
+        assert!(VelocityTable::from_rows(&twice).is_err());
+    }
 
     /// Each component's points sit on the wall plane at that component's MAC in-plane positions,
     /// and a lookup from a face position returns the value stored at its point.

@@ -6,7 +6,7 @@
 //! touched by the pressure projection. Outflow faces are open: the pressure outside is 0 Pa
 //! (Dirichlet), so the projection decides their velocity. Periodic faces wrap to the opposite side.
 
-use super::boundary_values::FaceValues;
+use super::boundary_values::{FaceValues, VelocityTable};
 use super::mac::GridDims;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -75,13 +75,16 @@ pub enum Boundary {
     /// Wraps to the opposite face; both faces of an axis must be periodic.
     Periodic,
     /// A full prescribed velocity (m/s, normal and tangential): `velocity` times the profile's
-    /// shape (1 for uniform, `16·s(1−s)·t(1−t)` for parabolic, 1 inside the disk and 0 outside).
+    /// shape (1 for uniform, `16·s(1−s)·t(1−t)` for parabolic, 1 inside the disk and 0 outside),
+    /// or, with a `table`, the table's value at the point (velocity and profile unused).
     /// The normal component is the projection's Neumann data, the tangential ones the
-    /// viscosity's Dirichlet data. `values`, when set at run time, replaces the profile point by
+    /// viscosity's Dirichlet data. `values`, when set at run time, replaces both point by
     /// point (see [`FaceValues`]); it is derived state and never serialized.
     Velocity {
         velocity: [f32; 3],
         profile: InflowProfile,
+        #[serde(default)]
+        table: Option<Box<VelocityTable>>,
         #[serde(skip)]
         values: Option<Arc<FaceValues>>,
     },
@@ -161,6 +164,7 @@ impl DomainBoundaries {
                 sign * mag
             }
             Boundary::Velocity { values: Some(v), .. } => v.at(comp, pos),
+            Boundary::Velocity { table: Some(tb), .. } => tb.at(pos[(axis + 1) % 3], pos[(axis + 2) % 3])[comp],
             Boundary::Velocity { velocity, profile, .. } => {
                 let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
                 let s = (pos[a1] / extent[a1]).clamp(0.0, 1.0);

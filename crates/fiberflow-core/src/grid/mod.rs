@@ -9,7 +9,7 @@ pub(crate) mod kernels;
 pub mod mac;
 pub mod peskin_delta;
 
-pub use boundary_values::FaceValues;
+pub use boundary_values::{FaceValues, VelocityTable};
 pub use flags::{Boundary, CellFlags, DomainBoundaries, Face, FaceMasks, InflowProfile, Obstacle};
 pub use interp::{
     face_velocity_row, sample_face, sample_velocity, spread_face, trilinear_stencil, Stencil8, VelocitySampler,

@@ -150,17 +150,41 @@ fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
         },
         BoundarySpec::Velocity {
             velocity,
+            table,
             profile: kind,
             center,
             radius,
-        } => Boundary::Velocity {
-            profile: profile(*kind, center, radius, path)?,
-            velocity: single3(*velocity, keys(path, &["velocity"]))?,
-            values: None,
-        },
+        } => {
+            let profile = profile(*kind, center, radius, path)?;
+            match (velocity, table) {
+                (Some(v), None) => Boundary::Velocity {
+                    profile,
+                    velocity: single3(*v, keys(path, &["velocity"]))?,
+                    table: None,
+                    values: None,
+                },
+                (None, Some(file)) if profile == InflowProfile::Uniform => Boundary::Velocity {
+                    profile,
+                    velocity: [0.0; 3],
+                    table: Some(Box::new(super::velocity_table::read(file, face_axis(path), path)?)),
+                    values: None,
+                },
+                (None, Some(_)) => return err(keys(path, &["profile"]), "a `table` takes no `profile`"),
+                _ => return err(path.to_vec(), "a \"velocity\" face needs either `velocity` or `table`"),
+            }
+        }
         BoundarySpec::Outflow => Boundary::Outflow,
         BoundarySpec::Periodic => Boundary::Periodic,
     })
+}
+
+/// The normal axis of the face whose key ends `path` (`boundaries.y_min` → 1).
+fn face_axis(path: &[Seg]) -> usize {
+    match path.last() {
+        Some(Seg::Key(k)) if k.starts_with('y') => 1,
+        Some(Seg::Key(k)) if k.starts_with('z') => 2,
+        _ => 0,
+    }
 }
 
 /// The six faces; faces not given are no-slip walls.

@@ -17,6 +17,7 @@ pub mod domain;
 pub mod enums;
 pub mod fibers;
 pub mod limits;
+pub mod velocity_table;
 
 use crate::format::{Integrator, Output, Scene, TracerSourceKind, Tracers};
 use crate::{Invalid, Seg};

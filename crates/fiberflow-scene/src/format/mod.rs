@@ -207,8 +207,14 @@ pub enum BoundarySpec {
     /// inlet's); from Python it can vary over the face and in time
     /// (`sim.fluid.set_boundary_velocity`). With no outflow face the net flux must be zero.
     Velocity {
-        /// Velocity (m/s, world axes) at the profile's peak.
-        velocity: [f64; 3],
+        /// Velocity (m/s, world axes) at the profile's peak. Give this or `table`.
+        #[serde(default)]
+        velocity: Option<[f64; 3]>,
+        /// A CSV file (path relative to the scene file) of rows `x, y, z, u, v, w` (m, m/s; an
+        /// optional header line, `#` comments) on a grid of the face's two in-plane coordinates
+        /// (the normal one is ignored), interpolated bilinearly and held beyond its edges.
+        #[serde(default)]
+        table: Option<String>,
         /// Shape over the face, as for an inflow: "uniform" (default), "parabolic" or "disk".
         #[serde(default)]
         profile: ProfileKind,
@@ -263,10 +269,18 @@ impl BoundarySpec {
             }
             Boundary::Outflow => BoundarySpec::Outflow,
             Boundary::Periodic => BoundarySpec::Periodic,
-            Boundary::Velocity { velocity, profile, .. } => {
+            Boundary::Velocity {
+                velocity,
+                profile,
+                table,
+                ..
+            } => {
                 let (profile, center, radius) = profile_of(profile);
                 BoundarySpec::Velocity {
-                    velocity: velocity.map(decimal),
+                    velocity: table.is_none().then(|| velocity.map(decimal)),
+                    table: table
+                        .as_ref()
+                        .map(|t| format!("<table of {} × {} points>", t.s.len(), t.t.len())),
                     profile,
                     center,
                     radius,
