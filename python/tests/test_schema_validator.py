@@ -44,6 +44,7 @@ RELATIONAL = {
     r"tracers\.count#big": "the scene's memory against the machine's",
     r"tracers\.region_(min|max)(\[\d\])?": "region corners in order and inside the domain",
     r"boundaries\.\w+\.(center|radius)(\[\d\])?": "the inflow disk on its face",
+    r"boundaries\.\w+\.(speed|velocity(\[\d\])?)": "a box without an outflow face has zero net inflow",
 }
 
 

@@ -57,6 +57,7 @@ pub(crate) const RANGES: &[Range] = &[
     r("Fluid", "viscosity", non_negative),
     r("Oscillation", "period", positive),
     r("BoundarySpec:inflow", "radius", positive),
+    r("BoundarySpec:velocity", "radius", positive),
     r("ObstacleSpec:sphere", "radius", positive),
     r("Solver", "tolerance", positive),
     r("Solver", "max_iterations", at_least_one),
