@@ -205,7 +205,7 @@ pub enum BoundarySpec {
     Periodic,
     /// A full prescribed velocity, normal and tangential (e.g. an exact solution's or a measured
     /// inlet's); from Python it can vary over the face and in time
-    /// (`sim.fluid.set_boundary_velocity`). With no outflow face the net flux must be zero.
+    /// (the fluid view's set_boundary_velocity). With no outflow face the net flux must be zero.
     Velocity {
         /// Velocity (m/s, world axes) at the profile's peak. Give this or `table`.
         #[serde(default)]
