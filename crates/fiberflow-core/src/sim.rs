@@ -140,6 +140,8 @@ pub struct Simulation {
     pub workspace: Workspace,
     pub timers: StageTimes,
     pub diagnostics: Diagnostics,
+    /// Functions driving `"velocity"` faces, evaluated before every substep.
+    pub drivers: crate::boundary_driver::BoundaryDrivers,
 }
 
 /// The fluid geometry of `params` (cell flags of the obstacles, fixed faces of the boundaries).
@@ -175,6 +177,7 @@ impl Simulation {
             workspace,
             timers: StageTimes::default(),
             diagnostics: Diagnostics::default(),
+            drivers: Default::default(),
         })
     }
 
@@ -234,6 +237,7 @@ impl Simulation {
             &mut self.diagnostics.speed_scale,
         );
         for _ in 0..substeps {
+            self.drive_boundaries(self.state.time + f64::from(h))?;
             self.substep(h)?;
         }
         self.state.step += 1;
@@ -252,6 +256,7 @@ impl Simulation {
             workspace: ws,
             timers,
             diagnostics: diag,
+            ..
         } = self;
         let (fl, fibers, step) = (&mut state.fluid, &mut state.fibers, state.step);
         let (fp, masks, flags, bc) = (&p.fluid, &geom.masks, &geom.flags, &geom.bc);

@@ -108,6 +108,30 @@ pub fn n_key(d: &Domain) -> Vec<Seg> {
     }
 }
 
+fn profile(
+    kind: ProfileKind,
+    center: &Option<[f64; 3]>,
+    radius: &Option<f64>,
+    path: &[Seg],
+) -> Result<InflowProfile, Invalid> {
+    Ok(match (kind, center, radius) {
+        (ProfileKind::Disk, Some(c), Some(r)) => InflowProfile::Disk {
+            center: single3(*c, keys(path, &["center"]))?,
+            radius: single(*r, keys(path, &["radius"]))?,
+        },
+        (ProfileKind::Disk, None, _) => return err(keys(path, &["profile"]), "profile \"disk\" needs `center`"),
+        (ProfileKind::Disk, _, None) => return err(keys(path, &["profile"]), "profile \"disk\" needs `radius`"),
+        (_, Some(_), _) | (_, _, Some(_)) => {
+            return err(
+                keys(path, &["profile"]),
+                "`center` and `radius` need profile = \"disk\"",
+            )
+        }
+        (ProfileKind::Parabolic, None, None) => InflowProfile::Parabolic,
+        (ProfileKind::Uniform, None, None) => InflowProfile::Uniform,
+    })
+}
+
 fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
     Ok(match spec {
         BoundarySpec::NoSlip => Boundary::NoSlip,
@@ -117,38 +141,50 @@ fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
         },
         BoundarySpec::Inflow {
             speed,
-            profile,
+            profile: kind,
+            center,
+            radius,
+        } => Boundary::Inflow {
+            profile: profile(*kind, center, radius, path)?,
+            speed: single(*speed, keys(path, &["speed"]))?,
+        },
+        BoundarySpec::Velocity {
+            velocity,
+            table,
+            profile: kind,
             center,
             radius,
         } => {
-            let profile = match (profile, center, radius) {
-                (ProfileKind::Disk, Some(c), Some(r)) => InflowProfile::Disk {
-                    center: single3(*c, keys(path, &["center"]))?,
-                    radius: single(*r, keys(path, &["radius"]))?,
+            let profile = profile(*kind, center, radius, path)?;
+            match (velocity, table) {
+                (Some(v), None) => Boundary::Velocity {
+                    profile,
+                    velocity: single3(*v, keys(path, &["velocity"]))?,
+                    table: None,
+                    values: None,
                 },
-                (ProfileKind::Disk, None, _) => {
-                    return err(keys(path, &["profile"]), "profile \"disk\" needs `center`")
-                }
-                (ProfileKind::Disk, _, None) => {
-                    return err(keys(path, &["profile"]), "profile \"disk\" needs `radius`")
-                }
-                (_, Some(_), _) | (_, _, Some(_)) => {
-                    return err(
-                        keys(path, &["profile"]),
-                        "`center` and `radius` need profile = \"disk\"",
-                    )
-                }
-                (ProfileKind::Parabolic, None, None) => InflowProfile::Parabolic,
-                (ProfileKind::Uniform, None, None) => InflowProfile::Uniform,
-            };
-            Boundary::Inflow {
-                speed: single(*speed, keys(path, &["speed"]))?,
-                profile,
+                (None, Some(file)) if profile == InflowProfile::Uniform => Boundary::Velocity {
+                    profile,
+                    velocity: [0.0; 3],
+                    table: Some(Box::new(super::velocity_table::read(file, face_axis(path), path)?)),
+                    values: None,
+                },
+                (None, Some(_)) => return err(keys(path, &["profile"]), "a `table` takes no `profile`"),
+                _ => return err(path.to_vec(), "a \"velocity\" face needs either `velocity` or `table`"),
             }
         }
         BoundarySpec::Outflow => Boundary::Outflow,
         BoundarySpec::Periodic => Boundary::Periodic,
     })
+}
+
+/// The normal axis of the face whose key ends `path` (`boundaries.y_min` → 1).
+fn face_axis(path: &[Seg]) -> usize {
+    match path.last() {
+        Some(Seg::Key(k)) if k.starts_with('y') => 1,
+        Some(Seg::Key(k)) if k.starts_with('z') => 2,
+        _ => 0,
+    }
 }
 
 /// The six faces; faces not given are no-slip walls.
