@@ -269,7 +269,11 @@ impl Simulation {
         timers.time("body_forces", || {
             predictor.force_before_advection(fl, geom, fp, dt, &mut ws.fluid.advect)
         });
-        timers.time("advection", || predictor.advect(fl, geom, fp, dt, &mut ws.fluid.advect))?;
+        timers.time("advection", || {
+            let (nu, keep, dims) = (fp.viscosity, &mut ws.fluid.viscosity_input, fl.vel.dims);
+            let forcing = fluid::crank_nicolson::forcing_buffer(fp.viscous_time, nu, keep, dims);
+            predictor.advect(fl, geom, fp, dt, &mut ws.fluid.advect, forcing)
+        })?;
         diag.viscosity_iterations = timers
             .time("viscosity", || {
                 let (nu, solver) = (fp.viscosity, &fp.viscosity_solver);

@@ -4,10 +4,11 @@
 //!
 //! The error is the root-mean-square deviation of the face velocities from the exact field,
 //! relative to the peak speed (3 m/s); the largest deviation is printed beside it. With the
-//! default advection (clamped-cubic semi-Lagrangian) the error at 64³ must be below 0.5%; with
-//! Crank–Nicolson viscosity it must also fall at order ≥ 1.8 from 32³ to 64³, while the default
-//! backward Euler caps the order near one. Trilinear semi-Lagrangian must show what the cubic
-//! sampling fixes.
+//! default schemes (clamped-cubic semi-Lagrangian advection, Crank–Nicolson viscosity) the error
+//! at 64³ must be below 0.5% and fall at order ≥ 1.8 from 32³ to 64³, while backward-Euler
+//! viscosity caps the order near one. Trilinear semi-Lagrangian must show what the cubic
+//! sampling fixes; MacCormack and the flux-form (momentum-conserving) scheme are second order too
+//! (the latter checked from 16³ to 32³, where it is cheap).
 use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
 use fiberflow_core::fluid::AdvectionScheme;
 use fiberflow_core::scenes::{beltrami_flow, beltrami_velocity, BELTRAMI_NU};
@@ -59,12 +60,13 @@ fn beltrami_error(n: usize, refine: usize, scheme: AdvectionScheme, visc: Viscou
 }
 
 #[test]
-fn cubic_advection_with_crank_nicolson_converges_at_second_order_on_a_decaying_beltrami_flow() {
+fn the_default_schemes_are_within_half_a_percent_at_64_and_converge_at_second_order() {
     let d = fiberflow_core::fluid::FluidParams::default();
-    let (e32, _) = beltrami_error(32, 1, d.advection, ViscousTimeScheme::CrankNicolson);
-    let (e64, _) = beltrami_error(64, 1, d.advection, ViscousTimeScheme::CrankNicolson);
+    assert_eq!(d.viscous_time, ViscousTimeScheme::CrankNicolson);
+    let (e32, _) = beltrami_error(32, 1, d.advection, d.viscous_time);
+    let (e64, _) = beltrami_error(64, 1, d.advection, d.viscous_time);
     let order = (e32 / e64).log2();
-    println!("cubic + Crank–Nicolson: observed order {order:.2}");
+    println!("default schemes: observed order {order:.2}");
     assert!(e64 < 0.005, "64³ error {:.4}%", 100.0 * e64);
     assert!(order >= 1.8, "observed order {order:.2} (32³ {e32:.3e}, 64³ {e64:.3e})");
 }
@@ -93,11 +95,24 @@ fn maccormack_with_crank_nicolson_is_second_order_too() {
 }
 
 #[test]
-fn the_default_schemes_are_within_half_a_percent_and_backward_euler_caps_the_order_near_one() {
-    let d = fiberflow_core::fluid::FluidParams::default();
-    let (be32, _) = beltrami_error(32, 1, d.advection, d.viscous_time);
-    let (be64, _) = beltrami_error(64, 1, d.advection, d.viscous_time);
+fn backward_euler_viscosity_caps_the_order_near_one() {
+    let adv = AdvectionScheme::SemiLagrangianCubic;
+    let (be32, _) = beltrami_error(32, 1, adv, ViscousTimeScheme::BackwardEuler);
+    let (be64, _) = beltrami_error(64, 1, adv, ViscousTimeScheme::BackwardEuler);
     let order = (be32 / be64).log2();
     assert!(be64 < 0.005, "64³ error {:.4}%", 100.0 * be64);
     assert!(order < 1.5, "backward Euler order {order:.2}");
+}
+
+#[test]
+fn the_flux_form_scheme_converges_at_second_order_on_the_beltrami_flow() {
+    let visc = ViscousTimeScheme::CrankNicolson;
+    let (e16, _) = beltrami_error(16, 1, AdvectionScheme::Conservative, visc);
+    let (e32, _) = beltrami_error(32, 1, AdvectionScheme::Conservative, visc);
+    let order = (e16 / e32).log2();
+    println!("flux form: observed order {order:.2}");
+    assert!(
+        e32 < 0.001 && order >= 1.8,
+        "16³ {e16:.3e}, 32³ {e32:.3e}, order {order:.2}"
+    );
 }

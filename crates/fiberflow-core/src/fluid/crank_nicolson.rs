@@ -1,21 +1,22 @@
-//! Time integration of the viscous term: backward Euler or Crank–Nicolson.
+//! Time integration of the viscous term: Crank–Nicolson (default) or backward Euler.
 //!
 //! Backward Euler, `(I − ν dt ∇²) uⁿ⁺¹ = u*`, is L-stable but first order in time: its error
 //! ≈ ½(ν dt k²)² per step in a mode of wavenumber k, which at a fixed CFL number caps any flow
-//! whose decay matters at first order. Crank–Nicolson, `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) u*`,
-//! is second order. It is computed with the backward-Euler solver over half the step:
-//! if `v = (I − ½ν dt ∇²)⁻¹ u*` then `2v − u* = (I − ½ν dt ∇²)⁻¹ (I + ½ν dt ∇²) u*` exactly, so the
-//! solver, its boundary data and its stopping rule are shared. Fixed faces keep `u*` (the solver
-//! leaves them, and `2u* − u* = u*`). Crank–Nicolson damps the shortest grid modes only weakly
-//! (amplification → −1 as ν dt/dx² grows), and the body forces applied before the viscosity are
-//! diffused by its explicit half too: next to a no-slip wall a forced steady flow is off by
-//! O(ν dt/dx²). So backward Euler stays the default, and Crank–Nicolson is the choice for
-//! unsteady flows away from forced walls at moderate ν dt/dx² (it makes the Beltrami flow second
-//! order, `tests/beltrami_flow.rs`).
+//! whose decay matters at first order. Crank–Nicolson is second order:
+//! `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) a + F`, where `a` is the advected field and `F` the
+//! step's forcing increment (body forces, coupling force density, pressure impulse), which the
+//! advection stage writes into [`forcing_buffer`] (`u* = a + F`). The forcing stays out of the
+//! explicit half: diffusing it explicitly turns the no-slip ghost rule into an O(ν dt/dx²) error
+//! next to walls (a forced channel off by 2%, the lid-driven cavity unstable). It is computed with
+//! the backward-Euler solver over half the step: if `v = (I − ½ν dt ∇²)⁻¹ (a + F/2)` then
+//! `2v − a = (I − ½ν dt ∇²)⁻¹ ((I + ½ν dt ∇²) a + F)` exactly, the walls' Dirichlet data entering
+//! once through each half, so the solver, its boundary data and its stopping rule are shared.
+//! Fixed faces keep `u*` (`F = 0` there). Its amplification of the shortest grid modes tends to −1
+//! as ν dt/dx² grows, where backward Euler damps them; that is the reason to choose backward Euler.
 
 use super::viscosity::{self, ViscosityParams, ViscosityWorkspace};
 use crate::error::SimResult;
-use crate::grid::{DomainBoundaries, FaceMasks, MacVelocity};
+use crate::grid::{DomainBoundaries, FaceMasks, GridDims, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -23,14 +24,33 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum ViscousTimeScheme {
     /// `(I − ν dt ∇²) uⁿ⁺¹ = u*`: first order, L-stable.
-    #[default]
     BackwardEuler,
-    /// `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) u*`: second order.
+    /// `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) a + F`: second order (the module's doc).
+    #[default]
     CrankNicolson,
 }
 
-/// Diffuse `vel` over `dt` with `scheme`; `ustar` holds a copy of the input for Crank–Nicolson
-/// (allocated on first use). Returns the solver's iterations, summed over components.
+/// The buffer in which the advection stage leaves the step's forcing increment for
+/// [`diffuse_in_time`] (allocated on first use), or `None` when `scheme` does not need it.
+pub fn forcing_buffer(
+    scheme: ViscousTimeScheme,
+    nu: f32,
+    keep: &mut Option<MacVelocity>,
+    dims: GridDims,
+) -> Option<&mut MacVelocity> {
+    if scheme == ViscousTimeScheme::BackwardEuler || nu == 0.0 {
+        return None;
+    }
+    if keep.as_ref().is_some_and(|k| k.dims != dims) {
+        *keep = None;
+    }
+    Some(keep.get_or_insert_with(|| MacVelocity::zeros(dims)))
+}
+
+/// Diffuse `vel` (the advected and forced `u*`) over `dt` with `scheme`. For Crank–Nicolson,
+/// `forcing` holds the step's forcing increment `F` per face, as the advection stage left it in
+/// [`forcing_buffer`]; it is overwritten. Returns the solver's iterations, summed over
+/// components.
 #[allow(clippy::too_many_arguments)]
 pub fn diffuse_in_time(
     scheme: ViscousTimeScheme,
@@ -42,22 +62,29 @@ pub fn diffuse_in_time(
     params: &ViscosityParams,
     scratch: [&mut MacVelocity; 3],
     ws: &mut ViscosityWorkspace,
-    ustar: &mut Option<MacVelocity>,
+    forcing: &mut Option<MacVelocity>,
 ) -> SimResult<usize> {
-    if scheme == ViscousTimeScheme::BackwardEuler || nu == 0.0 {
-        return viscosity::diffuse(vel, masks, bc, nu, dt, params, scratch, ws);
-    }
-    let keep = ustar.get_or_insert_with(|| MacVelocity::zeros(vel.dims));
-    if keep.dims != vel.dims {
-        *keep = MacVelocity::zeros(vel.dims);
-    }
-    super::advect::copy_into(keep, vel);
-    let its = viscosity::diffuse(vel, masks, bc, nu, 0.5 * dt, params, scratch, ws)?;
-    for a in 0..3 {
-        vel.c[a]
+    let keep = match forcing.as_mut() {
+        Some(f) if scheme == ViscousTimeScheme::CrankNicolson && nu != 0.0 && f.dims == vel.dims => f,
+        _ => return viscosity::diffuse(vel, masks, bc, nu, dt, params, scratch, ws),
+    };
+    // keep ← a = u* − F (what the explicit half acts on); vel ← a + F/2 (the half-step input).
+    for c in 0..3 {
+        vel.c[c]
             .par_iter_mut()
-            .zip(keep.c[a].par_iter())
-            .for_each(|(v, s)| *v = 2.0 * *v - *s);
+            .zip(keep.c[c].par_iter_mut())
+            .for_each(|(v, f)| {
+                let a = *v - *f;
+                *v -= 0.5 * *f;
+                *f = a;
+            });
+    }
+    let its = viscosity::diffuse(vel, masks, bc, nu, 0.5 * dt, params, scratch, ws)?;
+    for c in 0..3 {
+        vel.c[c]
+            .par_iter_mut()
+            .zip(keep.c[c].par_iter())
+            .for_each(|(v, a)| *v = 2.0 * *v - *a);
     }
     Ok(its)
 }

@@ -38,7 +38,7 @@ pub struct FluidParams {
     /// to its value at the step's start time ([`crate::forcing_schedule`]). Default none.
     #[serde(default)]
     pub body_oscillation: Option<crate::forcing_schedule::BodyOscillation>,
-    /// Advection scheme. Default semi-Lagrangian.
+    /// Advection scheme. Default clamped-cubic semi-Lagrangian.
     pub advection: AdvectionScheme,
     /// Pressure projection.
     pub pressure: PressureParams,
@@ -46,7 +46,7 @@ pub struct FluidParams {
     pub viscosity_solver: ViscosityParams,
     /// How pressure and advection are split. Default `HalfPressure` (second order).
     pub splitting: Splitting,
-    /// Time integration of the viscous term. Default backward Euler.
+    /// Time integration of the viscous term. Default Crank–Nicolson.
     #[serde(default)]
     pub viscous_time: crank_nicolson::ViscousTimeScheme,
 }
@@ -163,7 +163,8 @@ pub struct FluidWorkspace {
     pub advect: advect::AdvectWorkspace,
     pub viscosity: viscosity::ViscosityWorkspace,
     pub pressure: project::PressureWorkspace,
-    /// The input of a Crank–Nicolson viscosity step (allocated on first use).
+    /// The forcing increment, then the advected field, of a Crank–Nicolson viscosity step
+    /// (allocated on first use).
     pub viscosity_input: Option<MacVelocity>,
 }
 

@@ -18,6 +18,7 @@ impl From<Advection> for AdvectionScheme {
             Advection::Maccormack => AdvectionScheme::MacCormack,
             Advection::Bfecc => AdvectionScheme::Bfecc,
             Advection::FosterMetaxas => AdvectionScheme::FosterMetaxas,
+            Advection::Conservative => AdvectionScheme::Conservative,
             Advection::None => AdvectionScheme::None,
         }
     }

@@ -263,6 +263,8 @@ pub enum Advection {
     Bfecc,
     /// Explicit finite differences (Foster & Metaxas 1996), the original method; CFL-limited.
     FosterMetaxas,
+    /// Flux-form finite volumes (MUSCL-limited Kurganov–Tadmor flux): conserves momentum.
+    Conservative,
     /// No advection (Stokes flow).
     None,
 }
@@ -314,9 +316,9 @@ pub enum SplittingKind {
 #[serde(rename_all = "snake_case")]
 pub enum ViscosityTimeKind {
     /// Backward Euler: first order, L-stable.
-    #[default]
     BackwardEuler,
     /// Crank–Nicolson: second order in time.
+    #[default]
     CrankNicolson,
 }
 
@@ -327,8 +329,8 @@ pub struct Solver {
     /// Advection scheme. Default "semi_lagrangian_cubic".
     #[serde(default)]
     pub advection: Advection,
-    /// Time integration of the viscosity: "backward_euler" (first order, L-stable, default) or
-    /// "crank_nicolson" (second order; for unsteady flows away from forced walls).
+    /// Time integration of the viscosity: "crank_nicolson" (second order, default) or
+    /// "backward_euler" (first order, L-stable).
     #[serde(default)]
     pub viscosity_time: ViscosityTimeKind,
     /// Pressure solver. Default "mgpcg".

@@ -8,14 +8,19 @@
 //!   the default;
 //! - [`maccormack`]: MacCormack (Selle et al. 2008) and BFECC (Kim et al. 2005) error-corrected
 //!   semi-Lagrangian steps, second order, clamped against new extrema;
+//! - [`muscl`]: flux-form finite volumes (MUSCL with a limiter, Kurganov–Tadmor flux), the
+//!   momentum-conserving option: total momentum changes only by round-off in a periodic box;
+//!   substepped to its CFL limit;
 //! - [`foster_metaxas`]: the explicit finite-difference advection of Foster & Metaxas (1996), the
 //!   original system's, stable only for `dt·max(|u|+|v|+|w|)/dx ≤ 1` — larger steps are refused.
 
 pub mod cubic;
 pub mod foster_metaxas;
 pub mod maccormack;
+pub mod muscl;
 pub mod semi_lagrangian;
 
+use super::crank_nicolson::ViscousTimeScheme;
 use crate::error::SimResult;
 use crate::grid::{FaceMasks, GridDims, MacVelocity};
 use serde::{Deserialize, Serialize};
@@ -34,8 +39,54 @@ pub enum AdvectionScheme {
     Bfecc,
     /// Explicit upwind finite differences (Foster & Metaxas 1996); CFL-limited.
     FosterMetaxas,
+    /// Flux-form finite volumes, MUSCL-limited Kurganov–Tadmor flux, SSP-RK2 substepped to a
+    /// Courant number of 0.5: conserves momentum ([`muscl`]).
+    Conservative,
     /// Advection switched off (Stokes flow).
     None,
+}
+
+impl AdvectionScheme {
+    /// The scene-format name of the scheme.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SemiLagrangian => "semi_lagrangian",
+            Self::SemiLagrangianCubic => "semi_lagrangian_cubic",
+            Self::MacCormack => "maccormack",
+            Self::Bfecc => "bfecc",
+            Self::FosterMetaxas => "foster_metaxas",
+            Self::Conservative => "conservative",
+            Self::None => "none",
+        }
+    }
+
+    /// The order at which the fluid step with this advection and `viscous_time` converges when
+    /// the grid is refined at a fixed CFL number, as measured on the decaying Beltrami flow
+    /// (`tests/beltrami_flow.rs`): backward-Euler viscosity and the trilinear and upwind
+    /// schemes cap it at one.
+    pub fn expected_order(self, viscous_time: ViscousTimeScheme) -> u32 {
+        let viscous = match viscous_time {
+            ViscousTimeScheme::CrankNicolson => 2,
+            ViscousTimeScheme::BackwardEuler => 1,
+        };
+        match self {
+            Self::SemiLagrangian | Self::FosterMetaxas => 1,
+            Self::SemiLagrangianCubic | Self::MacCormack | Self::Bfecc | Self::Conservative | Self::None => viscous,
+        }
+    }
+}
+
+/// One line on the fluid's schemes for `fiberflow info`: names and expected order.
+pub fn describe(scheme: AdvectionScheme, viscous_time: ViscousTimeScheme) -> String {
+    let visc = match viscous_time {
+        ViscousTimeScheme::CrankNicolson => "crank_nicolson",
+        ViscousTimeScheme::BackwardEuler => "backward_euler",
+    };
+    format!(
+        "advection {}, viscosity {visc}: order {} at a fixed CFL number",
+        scheme.name(),
+        scheme.expected_order(viscous_time)
+    )
 }
 
 /// Scratch face fields; the viscosity solve borrows them after advection.
@@ -113,6 +164,10 @@ pub fn advect(
         }
         AdvectionScheme::Bfecc => {
             maccormack::bfecc(vel, phi, masks, periodic, dt, tmp1, tmp2);
+            std::mem::swap(vel, tmp2);
+        }
+        AdvectionScheme::Conservative => {
+            muscl::advect(vel, phi, tmp2, tmp1, masks, periodic, dt);
             std::mem::swap(vel, tmp2);
         }
         AdvectionScheme::FosterMetaxas => {
