@@ -250,6 +250,7 @@ def cmd_info(a: argparse.Namespace) -> int:
               f"run ≈ {stepping:.1f} s stepping + {export:.1f} s export = {stepping + export:.1f} s")
     print(f"  last step   pressure {d['pressure_iterations']} it ({_pressure_stop(d, sim.pressure_tolerance)}), "
           f"max |div u| {d['max_divergence']:.2e} 1/s, CFL {d['cfl']:.2f}, KE {d['kinetic_energy']:.3e} J")
+    print(f"  schemes     {s['schemes']}; this scene runs at CFL {d['cfl']:.2f} (dt·max|u|/dx, last step)")
     from .runner import cfl_warning
 
     if (warning := cfl_warning(sim)) and not float(sim.scene.get("solver", {}).get("max_cfl", 0.0)) > 0.0:

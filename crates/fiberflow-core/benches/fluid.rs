@@ -128,7 +128,7 @@ fn main() {
 /// Every advection scheme on the plume, one step of each in turn so that machine noise hits all
 /// alike: median full step and advection stage (ms).
 fn schemes(n: usize, dt: f32) {
-    let variants: [(&str, AdvectionScheme, ViscousTimeScheme); 5] = [
+    let variants: [(&str, AdvectionScheme, ViscousTimeScheme); 7] = [
         (
             "semi_lagrangian",
             AdvectionScheme::SemiLagrangian,
@@ -146,22 +146,30 @@ fn schemes(n: usize, dt: f32) {
         ),
         ("bfecc", AdvectionScheme::Bfecc, ViscousTimeScheme::CrankNicolson),
         (
+            "conservative",
+            AdvectionScheme::Conservative,
+            ViscousTimeScheme::CrankNicolson,
+        ),
+        (
+            "foster_metaxas",
+            AdvectionScheme::FosterMetaxas,
+            ViscousTimeScheme::CrankNicolson,
+        ),
+        (
             "cubic + backward Euler",
             AdvectionScheme::SemiLagrangianCubic,
             ViscousTimeScheme::BackwardEuler,
         ),
     ];
-    let mut sims: Vec<Simulation> = variants
+    // A scheme that refuses the plume's time step (Foster–Metaxas past its CFL limit) is dropped.
+    let mut sims: Vec<Option<Simulation>> = variants
         .iter()
         .map(|&(_, a, v)| {
             let mut p = smoke_plume(n);
             p.fluid.advection = a;
             p.fluid.viscous_time = v;
             let mut s = Simulation::new(p).unwrap();
-            for _ in 0..5 {
-                s.step(dt).unwrap();
-            }
-            s
+            (0..5).try_for_each(|_| s.step(dt).map(|_| ())).ok().map(|()| s)
         })
         .collect();
     let rounds = if n >= 128 { 5 } else { 15 };
@@ -169,18 +177,29 @@ fn schemes(n: usize, dt: f32) {
     let mut adv = vec![Vec::new(); sims.len()];
     for _ in 0..rounds {
         for (i, s) in sims.iter_mut().enumerate() {
+            let Some(sim) = s else { continue };
             let t0 = std::time::Instant::now();
-            s.step(dt).unwrap();
+            if sim.step(dt).is_err() {
+                *s = None;
+                continue;
+            }
+            let s = sim;
             full[i].push(t0.elapsed().as_secs_f64() * 1e3);
             adv[i].push(s.timers.get("advection") * 1e3);
         }
     }
     println!("schemes at {n}³ (alternating, {rounds} steps each):");
+    let plain = median(adv[0].clone());
     for (i, (name, ..)) in variants.iter().enumerate() {
+        if sims[i].is_none() {
+            println!("  {name:<24} refused the plume's time step");
+            continue;
+        }
+        let a = median(adv[i].clone());
         println!(
-            "  {name:<24} full step {:>8.2} ms, advection {:>8.3} ms",
+            "  {name:<24} full step {:>8.2} ms, advection {a:>8.3} ms ({:.2}× semi_lagrangian)",
             median(full[i].clone()),
-            median(adv[i].clone())
+            a / plain
         );
     }
 }

@@ -58,6 +58,7 @@ pub fn summary(py: Python<'_>, b: &Built) -> PyResult<PyObject> {
     d.set_item("warnings", &b.warnings)?;
     d.set_item("tracers", b.tracers.as_ref().map_or(0, |t| t.count))?;
     d.set_item("memory_estimate_bytes", b.memory_bytes)?;
+    d.set_item("schemes", fiberflow_core::fluid::advect::describe(&b.params.fluid))?;
     d.set_item("output", output(py, b)?)?;
     Ok(d.into_any().unbind())
 }

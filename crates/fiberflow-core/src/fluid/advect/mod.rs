@@ -77,7 +77,8 @@ impl AdvectionScheme {
 }
 
 /// One line on the fluid's schemes for `fiberflow info`: names and expected order.
-pub fn describe(scheme: AdvectionScheme, viscous_time: ViscousTimeScheme) -> String {
+pub fn describe(params: &crate::fluid::FluidParams) -> String {
+    let (scheme, viscous_time) = (params.advection, params.viscous_time);
     let visc = match viscous_time {
         ViscousTimeScheme::CrankNicolson => "crank_nicolson",
         ViscousTimeScheme::BackwardEuler => "backward_euler",
