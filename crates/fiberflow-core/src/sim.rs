@@ -270,18 +270,13 @@ impl Simulation {
             predictor.force_before_advection(fl, geom, fp, dt, &mut ws.fluid.advect)
         });
         timers.time("advection", || {
-            let (nu, keep, dims) = (fp.viscosity, &mut ws.fluid.viscosity_input, fl.vel.dims);
-            let forcing = fluid::crank_nicolson::forcing_buffer(fp.viscous_time, nu, keep, dims);
+            let forcing = fluid::crank_nicolson::needs_forcing(fp.viscous_time, fp.viscosity);
             predictor.advect(fl, geom, fp, dt, &mut ws.fluid.advect, forcing)
         })?;
         diag.viscosity_iterations = timers
             .time("viscosity", || {
                 let (nu, solver) = (fp.viscosity, &fp.viscosity_solver);
-                let (wa, wv, keep) = (
-                    &mut ws.fluid.advect,
-                    &mut ws.fluid.viscosity,
-                    &mut ws.fluid.viscosity_input,
-                );
+                let (wa, wv, keep) = (&mut ws.fluid.advect, &mut ws.fluid.viscosity, &mut fl.force);
                 let scratch = [&mut wa.tmp1, &mut wa.tmp2, &mut wa.src];
                 let scheme = fp.viscous_time;
                 fluid::crank_nicolson::diffuse_in_time(

@@ -63,7 +63,11 @@ fn beltrami_error(n: usize, refine: usize, scheme: AdvectionScheme, visc: Viscou
 fn the_default_schemes_are_within_half_a_percent_at_64_and_converge_at_second_order() {
     let d = fiberflow_core::fluid::FluidParams::default();
     assert_eq!(d.viscous_time, ViscousTimeScheme::CrankNicolson);
-    assert_eq!(d.advection.expected_order(d.viscous_time), 2, "what `fiberflow info` reports");
+    assert_eq!(
+        d.advection.expected_order(d.viscous_time),
+        2,
+        "what `fiberflow info` reports"
+    );
     let (e32, _) = beltrami_error(32, 1, d.advection, d.viscous_time);
     let (e64, _) = beltrami_error(64, 1, d.advection, d.viscous_time);
     let order = (e32 / e64).log2();

@@ -5,7 +5,7 @@
 //! whose decay matters at first order. Crank–Nicolson is second order:
 //! `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) a + F`, where `a` is the advected field and `F` the
 //! step's forcing increment (body forces, coupling force density, pressure impulse), which the
-//! advection stage writes into [`forcing_buffer`] (`u* = a + F`). The forcing stays out of the
+//! advection stage leaves in its scratch (`u* = a + F`; [`needs_forcing`]). The forcing stays out of the
 //! explicit half: diffusing it explicitly turns the no-slip ghost rule into an O(ν dt/dx²) error
 //! next to walls (a forced channel off by 2%, the lid-driven cavity unstable). It is computed with
 //! the backward-Euler solver over half the step: if `v = (I − ½ν dt ∇²)⁻¹ (a + F/2)` then
@@ -16,7 +16,7 @@
 
 use super::viscosity::{self, ViscosityParams, ViscosityWorkspace};
 use crate::error::SimResult;
-use crate::grid::{DomainBoundaries, FaceMasks, GridDims, MacVelocity};
+use crate::grid::{DomainBoundaries, FaceMasks, MacVelocity};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -30,27 +30,17 @@ pub enum ViscousTimeScheme {
     CrankNicolson,
 }
 
-/// The buffer in which the advection stage leaves the step's forcing increment for
-/// [`diffuse_in_time`] (allocated on first use), or `None` when `scheme` does not need it.
-pub fn forcing_buffer(
-    scheme: ViscousTimeScheme,
-    nu: f32,
-    keep: &mut Option<MacVelocity>,
-    dims: GridDims,
-) -> Option<&mut MacVelocity> {
-    if scheme == ViscousTimeScheme::BackwardEuler || nu == 0.0 {
-        return None;
-    }
-    if keep.as_ref().is_some_and(|k| k.dims != dims) {
-        *keep = None;
-    }
-    Some(keep.get_or_insert_with(|| MacVelocity::zeros(dims)))
+/// Whether the advection stage must leave the step's forcing increment for [`diffuse_in_time`]
+/// (in the advection workspace's `tmp1`).
+pub fn needs_forcing(scheme: ViscousTimeScheme, nu: f32) -> bool {
+    scheme == ViscousTimeScheme::CrankNicolson && nu != 0.0
 }
 
 /// Diffuse `vel` (the advected and forced `u*`) over `dt` with `scheme`. For Crank–Nicolson,
-/// `forcing` holds the step's forcing increment `F` per face, as the advection stage left it in
-/// [`forcing_buffer`]; it is overwritten. Returns the solver's iterations, summed over
-/// components.
+/// `scratch[0]` holds on entry the step's forcing increment `F` per face, as the advection stage
+/// left it ([`needs_forcing`]), and `keep` (the force-density accumulator, zero between the
+/// advection and the next coupling) holds the advected field during the solve and is zero again
+/// on return. Returns the solver's iterations, summed over components.
 #[allow(clippy::too_many_arguments)]
 pub fn diffuse_in_time(
     scheme: ViscousTimeScheme,
@@ -62,29 +52,31 @@ pub fn diffuse_in_time(
     params: &ViscosityParams,
     scratch: [&mut MacVelocity; 3],
     ws: &mut ViscosityWorkspace,
-    forcing: &mut Option<MacVelocity>,
+    keep: &mut MacVelocity,
 ) -> SimResult<usize> {
-    let keep = match forcing.as_mut() {
-        Some(f) if scheme == ViscousTimeScheme::CrankNicolson && nu != 0.0 && f.dims == vel.dims => f,
-        _ => return viscosity::diffuse(vel, masks, bc, nu, dt, params, scratch, ws),
-    };
+    if !needs_forcing(scheme, nu) {
+        return viscosity::diffuse(vel, masks, bc, nu, dt, params, scratch, ws);
+    }
     // keep ← a = u* − F (what the explicit half acts on); vel ← a + F/2 (the half-step input).
     for c in 0..3 {
         vel.c[c]
             .par_iter_mut()
             .zip(keep.c[c].par_iter_mut())
-            .for_each(|(v, f)| {
-                let a = *v - *f;
+            .zip(scratch[0].c[c].par_iter())
+            .for_each(|((v, k), f)| {
+                *k = *v - *f;
                 *v -= 0.5 * *f;
-                *f = a;
             });
     }
     let its = viscosity::diffuse(vel, masks, bc, nu, 0.5 * dt, params, scratch, ws)?;
     for c in 0..3 {
         vel.c[c]
             .par_iter_mut()
-            .zip(keep.c[c].par_iter())
-            .for_each(|(v, a)| *v = 2.0 * *v - *a);
+            .zip(keep.c[c].par_iter_mut())
+            .for_each(|(v, a)| {
+                *v = 2.0 * *v - *a;
+                *a = 0.0;
+            });
     }
     Ok(its)
 }

@@ -163,9 +163,6 @@ pub struct FluidWorkspace {
     pub advect: advect::AdvectWorkspace,
     pub viscosity: viscosity::ViscosityWorkspace,
     pub pressure: project::PressureWorkspace,
-    /// The forcing increment, then the advected field, of a Crank–Nicolson viscosity step
-    /// (allocated on first use).
-    pub viscosity_input: Option<MacVelocity>,
 }
 
 impl FluidWorkspace {
@@ -174,14 +171,9 @@ impl FluidWorkspace {
             advect: advect::AdvectWorkspace::new(geom.flags.dims),
             viscosity: viscosity::ViscosityWorkspace::default(),
             pressure: project::PressureWorkspace::new(&geom.flags, &geom.masks, &geom.bc),
-            viscosity_input: None,
         }
     }
     pub fn bytes(&self) -> usize {
-        let input = self
-            .viscosity_input
-            .as_ref()
-            .map_or(0, |v| 4 * v.c.iter().map(Vec::len).sum::<usize>());
-        self.advect.bytes() + self.viscosity.bytes() + self.pressure.bytes() + input
+        self.advect.bytes() + self.viscosity.bytes() + self.pressure.bytes()
     }
 }

@@ -79,9 +79,9 @@ impl Predictor {
     /// The `advection` stage: advect `fluid.vel` by itself over `dt` with `params.advection`, run
     /// the forcing after the advection on each row it writes (the second halves, or Chorin's
     /// whole forcing), then clear the accumulator. Call after [`Self::force_before_advection`].
-    /// With `forcing`, also write there the whole step's forcing increment per face (both halves,
-    /// pressure impulse included; 0 on fixed faces), which Crank–Nicolson keeps out of its
-    /// explicit half ([`crate::fluid::crank_nicolson`]).
+    /// With `forcing`, also write the whole step's forcing increment per face (both halves,
+    /// pressure impulse included; 0 on fixed faces) into `ws.tmp1`, which Crank–Nicolson keeps
+    /// out of its explicit half ([`crate::fluid::crank_nicolson`]).
     pub fn advect(
         &self,
         fluid: &mut FluidState,
@@ -89,7 +89,7 @@ impl Predictor {
         params: &FluidParams,
         dt: f32,
         ws: &mut AdvectWorkspace,
-        forcing: Option<&mut MacVelocity>,
+        forcing: bool,
     ) -> SimResult<()> {
         let FluidState {
             vel, force, pressure, ..
@@ -108,14 +108,6 @@ impl Predictor {
             Some(rows) => rows.row(axis, row, out),
             None => whole.row(axis, row, out),
         };
-        if let Some(out) = forcing {
-            let halves = if self.half_pressure { 2.0 } else { 1.0 };
-            advect::for_each_row(out, &|axis, row, o: &mut [f32]| {
-                o.fill(0.0);
-                after(axis, row, o);
-                o.iter_mut().for_each(|v| *v *= halves);
-            });
-        }
         let source = if self.half_pressure {
             advect::Source::Workspace
         } else {
@@ -132,6 +124,14 @@ impl Predictor {
             source,
             Some(&after),
         )?;
+        if forcing {
+            let halves = if self.half_pressure { 2.0 } else { 1.0 };
+            advect::for_each_row(&mut ws.tmp1, &|axis, row, o: &mut [f32]| {
+                o.fill(0.0);
+                after(axis, row, o);
+                o.iter_mut().for_each(|v| *v *= halves);
+            });
+        }
         forces::clear_accumulator(force);
         if self.half_pressure {
             boundary::sync_periodic(vel, &geom.bc);
@@ -204,7 +204,9 @@ mod tests {
             let mut fused = fl.clone();
             let predictor = Predictor::new(params.splitting, &fused, dt);
             predictor.force_before_advection(&fused, &geom, &params, dt, &mut ws);
-            predictor.advect(&mut fused, &geom, &params, dt, &mut ws, None).unwrap();
+            predictor
+                .advect(&mut fused, &geom, &params, dt, &mut ws, false)
+                .unwrap();
             let mut plain = fl.clone();
             let periodic = geom.bc.periodic_axes();
             advect::advect(
