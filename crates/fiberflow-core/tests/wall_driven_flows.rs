@@ -3,9 +3,11 @@
 //! - plane Couette flow: a wall at y = H moving at U over a fixed wall at y = 0 gives the steady
 //!   profile `u = U·y/H`;
 //! - Stokes' first problem: a wall set impulsively moving at U under fluid at rest gives
-//!   `u(y, t) = U·erfc(y / (2√(νt)))`, and backward Euler's error falls like dt;
+//!   `u(y, t) = U·erfc(y / (2√(νt)))`; backward Euler's error falls like dt, and the default
+//!   Crank–Nicolson is far more accurate at the coarser step;
 //! - hydrostatic rest: a closed box under gravity stays at rest and its pressure rises downwards
 //!   by exactly `ρ·g·dx` per cell.
+use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
 use fiberflow_core::grid::{Boundary, Face, GridDims};
 use fiberflow_core::{SimParams, Simulation};
 
@@ -73,8 +75,9 @@ fn couette_profile_is_linear() {
     assert!(worst < 1e-4, "worst error {worst} of the wall speed");
 }
 
-/// Largest `|u − U erfc(y/2√(νt))| / U` over the column at t = 1 s, for time step `dt`.
-fn stokes_first_problem_error(dt: f32) -> f64 {
+/// Largest `|u − U erfc(y/2√(νt))| / U` over the column at t = 1 s, for time step `dt` and the
+/// viscosity's time integration `scheme`.
+fn stokes_first_problem_error(dt: f32, scheme: ViscousTimeScheme) -> f64 {
     // ν = 0.01 m²/s: the layer 2√(νt) = 0.2 m at t = 1 s, in a channel 1 m high (the far wall is
     // free-slip and sees u ≈ U·erfc(5) ≈ 1.5e-12 U), 128 cells across (26 per layer).
     let (n, h, u_wall, nu) = (128usize, 1.0f32, 1.0f32, 0.01f32);
@@ -82,6 +85,7 @@ fn stokes_first_problem_error(dt: f32) -> f64 {
         velocity: [u_wall, 0.0, 0.0],
     };
     let mut sim = channel(n, h, nu, wall, Boundary::FreeSlip);
+    sim.params.fluid.viscous_time = scheme;
     let steps = (1.0 / dt).round() as usize;
     for _ in 0..steps {
         sim.step(dt).unwrap();
@@ -102,12 +106,15 @@ fn stokes_first_problem_error(dt: f32) -> f64 {
 
 #[test]
 fn impulsively_started_wall_follows_the_erfc_profile_and_converges_in_dt() {
-    let coarse = stokes_first_problem_error(0.02);
-    let fine = stokes_first_problem_error(0.01);
+    let coarse = stokes_first_problem_error(0.02, ViscousTimeScheme::BackwardEuler);
+    let fine = stokes_first_problem_error(0.01, ViscousTimeScheme::BackwardEuler);
+    let cn = stokes_first_problem_error(0.02, ViscousTimeScheme::CrankNicolson);
     println!(
-        "Stokes' first problem at t = 1 s: worst error {coarse:.2e} U (dt 0.02), {fine:.2e} U (dt 0.01), ratio {:.2}",
+        "Stokes' first problem at t = 1 s: backward Euler worst error {coarse:.2e} U (dt 0.02), {fine:.2e} U \
+         (dt 0.01), ratio {:.2}; Crank–Nicolson {cn:.2e} U (dt 0.02)",
         coarse / fine
     );
+    assert!(cn < 0.2 * coarse, "Crank–Nicolson {cn:e} vs backward Euler {coarse:e} at dt = 0.02 s");
     assert!(fine < 0.01, "worst error {fine} of U at dt = 0.01 s");
     assert!(
         coarse / fine > 1.6,
