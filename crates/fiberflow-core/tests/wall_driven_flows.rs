@@ -114,7 +114,10 @@ fn impulsively_started_wall_follows_the_erfc_profile_and_converges_in_dt() {
          (dt 0.01), ratio {:.2}; Crank–Nicolson {cn:.2e} U (dt 0.02)",
         coarse / fine
     );
-    assert!(cn < 0.2 * coarse, "Crank–Nicolson {cn:e} vs backward Euler {coarse:e} at dt = 0.02 s");
+    assert!(
+        cn < 0.2 * coarse,
+        "Crank–Nicolson {cn:e} vs backward Euler {coarse:e} at dt = 0.02 s"
+    );
     assert!(fine < 0.01, "worst error {fine} of U at dt = 0.01 s");
     assert!(
         coarse / fine > 1.6,
