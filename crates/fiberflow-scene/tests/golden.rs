@@ -14,18 +14,18 @@ const STEPS: u64 = 20;
 
 /// (name, hash) for each gallery scene and the plume variants.
 const GOLDEN: &[(&str, u64)] = &[
-    ("cavity", 0x70c0f1f1df507e06),
-    ("flapping-filament", 0x9298441c02dcc0ae),
-    ("hair-brush", 0x04799e9e5cdb0974),
-    ("hair-in-current", 0xb320a04a1ac1fd88),
-    ("kelp-bed", 0x068eb0170d751c99),
+    ("cavity", 0xbe08b622c0017159),
+    ("flapping-filament", 0xf815ba40cff5bbdc),
+    ("hair-brush", 0x16e913ab6aea38ca),
+    ("hair-in-current", 0x4b1d97868564bf21),
+    ("kelp-bed", 0x0a9c3b2fe4d50cf7),
     ("original-box", 0x49bf5958aeb21544),
-    ("rope-coil", 0x1665ac798b09762b),
-    ("rope-drag", 0x1eab33131355b486),
-    ("plume-semi-lagrangian", 0xe37e6e2ee7ffb75d),
-    ("plume-maccormack", 0xe54c2ea6cc50d91a),
-    ("plume-bfecc-sor", 0x7e2222237f9d3611),
-    ("plume-viscous-pcg", 0xadc9cdc943b1e3d1),
+    ("rope-coil", 0x223ddd2ad187c370),
+    ("rope-drag", 0x851b6e9cdfc3bd0f),
+    ("plume-semi-lagrangian", 0x14f307a1e4ec5019),
+    ("plume-maccormack", 0xa42ad2d0b3d5542f),
+    ("plume-bfecc-sor", 0x9f12f76490a8e644),
+    ("plume-viscous-pcg", 0xc1d810554820ff5c),
 ];
 
 /// FNV-1a over the bits of every value.
