@@ -276,15 +276,14 @@ impl Simulation {
         timers.time("body_forces", || {
             predictor.force_before_advection(fl, geom, fp, dt, &mut ws.fluid.advect)
         });
-        timers.time("advection", || predictor.advect(fl, geom, fp, dt, &mut ws.fluid.advect))?;
+        timers.time("advection", || {
+            let forcing = fluid::crank_nicolson::needs_forcing(fp.viscous_time, fp.viscosity);
+            predictor.advect(fl, geom, fp, dt, &mut ws.fluid.advect, forcing)
+        })?;
         diag.viscosity_iterations = timers
             .time("viscosity", || {
                 let (nu, solver) = (fp.viscosity, &fp.viscosity_solver);
-                let (wa, wv, keep) = (
-                    &mut ws.fluid.advect,
-                    &mut ws.fluid.viscosity,
-                    &mut ws.fluid.viscosity_input,
-                );
+                let (wa, wv, keep) = (&mut ws.fluid.advect, &mut ws.fluid.viscosity, &mut fl.force);
                 let scratch = [&mut wa.tmp1, &mut wa.tmp2, &mut wa.src];
                 let scheme = fp.viscous_time;
                 fluid::crank_nicolson::diffuse_in_time(

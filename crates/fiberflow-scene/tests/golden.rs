@@ -14,18 +14,18 @@ const STEPS: u64 = 20;
 
 /// (name, hash) for each gallery scene and the plume variants.
 const GOLDEN: &[(&str, u64)] = &[
-    ("cavity", 0x70c0f1f1df507e06),
-    ("flapping-filament", 0x9298441c02dcc0ae),
-    ("hair-brush", 0x24a82939af8b15f1),
-    ("hair-in-current", 0xefc9e4b93acba922),
-    ("kelp-bed", 0xe067767a1f23f0aa),
+    ("cavity", 0xbe08b622c0017159),
+    ("flapping-filament", 0xf815ba40cff5bbdc),
+    ("hair-brush", 0xe844673aa9ba6965),
+    ("hair-in-current", 0x6ef08a3683bc0caf),
+    ("kelp-bed", 0x3988fd01f9cc35e4),
     ("original-box", 0x49bf5958aeb21544),
-    ("rope-coil", 0xf9f5a6491f863490),
-    ("rope-drag", 0x2e05a4dc135487d8),
-    ("plume-semi-lagrangian", 0xe37e6e2ee7ffb75d),
-    ("plume-maccormack", 0xe54c2ea6cc50d91a),
-    ("plume-bfecc-sor", 0x7e2222237f9d3611),
-    ("plume-viscous-pcg", 0xadc9cdc943b1e3d1),
+    ("rope-coil", 0xf17790dfe11c2acd),
+    ("rope-drag", 0xc498466e4581c073),
+    ("plume-semi-lagrangian", 0x14f307a1e4ec5019),
+    ("plume-maccormack", 0xa42ad2d0b3d5542f),
+    ("plume-bfecc-sor", 0x9f12f76490a8e644),
+    ("plume-viscous-pcg", 0xc1d810554820ff5c),
 ];
 
 /// FNV-1a over the bits of every value.

@@ -1,17 +1,18 @@
-//! Time integration of the viscous term: backward Euler or Crank–Nicolson.
+//! Time integration of the viscous term: Crank–Nicolson (default) or backward Euler.
 //!
 //! Backward Euler, `(I − ν dt ∇²) uⁿ⁺¹ = u*`, is L-stable but first order in time: its error
 //! ≈ ½(ν dt k²)² per step in a mode of wavenumber k, which at a fixed CFL number caps any flow
-//! whose decay matters at first order. Crank–Nicolson, `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) u*`,
-//! is second order. It is computed with the backward-Euler solver over half the step:
-//! if `v = (I − ½ν dt ∇²)⁻¹ u*` then `2v − u* = (I − ½ν dt ∇²)⁻¹ (I + ½ν dt ∇²) u*` exactly, so the
-//! solver, its boundary data and its stopping rule are shared. Fixed faces keep `u*` (the solver
-//! leaves them, and `2u* − u* = u*`). Crank–Nicolson damps the shortest grid modes only weakly
-//! (amplification → −1 as ν dt/dx² grows), and the body forces applied before the viscosity are
-//! diffused by its explicit half too: next to a no-slip wall a forced steady flow is off by
-//! O(ν dt/dx²). So backward Euler stays the default, and Crank–Nicolson is the choice for
-//! unsteady flows away from forced walls at moderate ν dt/dx² (it makes the Beltrami flow second
-//! order, `tests/beltrami_flow.rs`).
+//! whose decay matters at first order. Crank–Nicolson is second order:
+//! `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) a + F`, where `a` is the advected field and `F` the
+//! step's forcing increment (body forces, coupling force density, pressure impulse), which the
+//! advection stage leaves in its scratch (`u* = a + F`; [`needs_forcing`]). The forcing stays out of the
+//! explicit half: diffusing it explicitly turns the no-slip ghost rule into an O(ν dt/dx²) error
+//! next to walls (a forced channel off by 2%, the lid-driven cavity unstable). It is computed with
+//! the backward-Euler solver over half the step: if `v = (I − ½ν dt ∇²)⁻¹ (a + F/2)` then
+//! `2v − a = (I − ½ν dt ∇²)⁻¹ ((I + ½ν dt ∇²) a + F)` exactly, the walls' Dirichlet data entering
+//! once through each half, so the solver, its boundary data and its stopping rule are shared.
+//! Fixed faces keep `u*` (`F = 0` there). Its amplification of the shortest grid modes tends to −1
+//! as ν dt/dx² grows, where backward Euler damps them; that is the reason to choose backward Euler.
 
 use super::viscosity::{self, ViscosityParams, ViscosityWorkspace};
 use crate::error::SimResult;
@@ -23,14 +24,23 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum ViscousTimeScheme {
     /// `(I − ν dt ∇²) uⁿ⁺¹ = u*`: first order, L-stable.
-    #[default]
     BackwardEuler,
-    /// `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) u*`: second order.
+    /// `(I − ½ν dt ∇²) uⁿ⁺¹ = (I + ½ν dt ∇²) a + F`: second order (the module's doc).
+    #[default]
     CrankNicolson,
 }
 
-/// Diffuse `vel` over `dt` with `scheme`; `ustar` holds a copy of the input for Crank–Nicolson
-/// (allocated on first use). Returns the solver's iterations, summed over components.
+/// Whether the advection stage must leave the step's forcing increment for [`diffuse_in_time`]
+/// (in the advection workspace's `tmp1`).
+pub fn needs_forcing(scheme: ViscousTimeScheme, nu: f32) -> bool {
+    scheme == ViscousTimeScheme::CrankNicolson && nu != 0.0
+}
+
+/// Diffuse `vel` (the advected and forced `u*`) over `dt` with `scheme`. For Crank–Nicolson,
+/// `scratch[0]` holds on entry the step's forcing increment `F` per face, as the advection stage
+/// left it ([`needs_forcing`]), and `keep` (the force-density accumulator, zero between the
+/// advection and the next coupling) holds the advected field during the solve and is zero again
+/// on return. Returns the solver's iterations, summed over components.
 #[allow(clippy::too_many_arguments)]
 pub fn diffuse_in_time(
     scheme: ViscousTimeScheme,
@@ -42,22 +52,31 @@ pub fn diffuse_in_time(
     params: &ViscosityParams,
     scratch: [&mut MacVelocity; 3],
     ws: &mut ViscosityWorkspace,
-    ustar: &mut Option<MacVelocity>,
+    keep: &mut MacVelocity,
 ) -> SimResult<usize> {
-    if scheme == ViscousTimeScheme::BackwardEuler || nu == 0.0 {
+    if !needs_forcing(scheme, nu) {
         return viscosity::diffuse(vel, masks, bc, nu, dt, params, scratch, ws);
     }
-    let keep = ustar.get_or_insert_with(|| MacVelocity::zeros(vel.dims));
-    if keep.dims != vel.dims {
-        *keep = MacVelocity::zeros(vel.dims);
-    }
-    super::advect::copy_into(keep, vel);
-    let its = viscosity::diffuse(vel, masks, bc, nu, 0.5 * dt, params, scratch, ws)?;
-    for a in 0..3 {
-        vel.c[a]
+    // keep ← a = u* − F (what the explicit half acts on); vel ← a + F/2 (the half-step input).
+    for c in 0..3 {
+        vel.c[c]
             .par_iter_mut()
-            .zip(keep.c[a].par_iter())
-            .for_each(|(v, s)| *v = 2.0 * *v - *s);
+            .zip(keep.c[c].par_iter_mut())
+            .zip(scratch[0].c[c].par_iter())
+            .for_each(|((v, k), f)| {
+                *k = *v - *f;
+                *v -= 0.5 * *f;
+            });
+    }
+    let its = viscosity::diffuse(vel, masks, bc, nu, 0.5 * dt, params, scratch, ws)?;
+    for c in 0..3 {
+        vel.c[c]
+            .par_iter_mut()
+            .zip(keep.c[c].par_iter_mut())
+            .for_each(|(v, a)| {
+                *v = 2.0 * *v - *a;
+                *a = 0.0;
+            });
     }
     Ok(its)
 }

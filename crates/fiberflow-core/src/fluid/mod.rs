@@ -39,7 +39,7 @@ pub struct FluidParams {
     /// to its value at the step's start time ([`crate::forcing_schedule`]). Default none.
     #[serde(default)]
     pub body_oscillation: Option<crate::forcing_schedule::BodyOscillation>,
-    /// Advection scheme. Default semi-Lagrangian.
+    /// Advection scheme. Default clamped-cubic semi-Lagrangian.
     pub advection: AdvectionScheme,
     /// Pressure projection.
     pub pressure: PressureParams,
@@ -47,7 +47,7 @@ pub struct FluidParams {
     pub viscosity_solver: ViscosityParams,
     /// How pressure and advection are split. Default `HalfPressure` (second order).
     pub splitting: Splitting,
-    /// Time integration of the viscous term. Default backward Euler.
+    /// Time integration of the viscous term. Default Crank–Nicolson.
     #[serde(default)]
     pub viscous_time: crank_nicolson::ViscousTimeScheme,
 }
@@ -164,8 +164,6 @@ pub struct FluidWorkspace {
     pub advect: advect::AdvectWorkspace,
     pub viscosity: viscosity::ViscosityWorkspace,
     pub pressure: project::PressureWorkspace,
-    /// The input of a Crank–Nicolson viscosity step (allocated on first use).
-    pub viscosity_input: Option<MacVelocity>,
 }
 
 impl FluidWorkspace {
@@ -174,14 +172,9 @@ impl FluidWorkspace {
             advect: advect::AdvectWorkspace::new(geom.flags.dims),
             viscosity: viscosity::ViscosityWorkspace::default(),
             pressure: project::PressureWorkspace::new(&geom.flags, &geom.masks, &geom.bc),
-            viscosity_input: None,
         }
     }
     pub fn bytes(&self) -> usize {
-        let input = self
-            .viscosity_input
-            .as_ref()
-            .map_or(0, |v| 4 * v.c.iter().map(Vec::len).sum::<usize>());
-        self.advect.bytes() + self.viscosity.bytes() + self.pressure.bytes() + input
+        self.advect.bytes() + self.viscosity.bytes() + self.pressure.bytes()
     }
 }
