@@ -13,6 +13,7 @@ pub mod advect;
 pub mod boundary;
 pub mod crank_nicolson;
 pub mod forces;
+pub(crate) mod linalg;
 pub mod project;
 pub mod splitting;
 pub mod summary;
