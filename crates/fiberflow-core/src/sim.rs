@@ -271,28 +271,7 @@ impl Simulation {
         });
         timers.time("advection", || predictor.advect(fl, geom, fp, dt, &mut ws.fluid.advect))?;
         diag.viscosity_iterations = timers
-            .time("viscosity", || {
-                let (nu, solver) = (fp.viscosity, &fp.viscosity_solver);
-                let (wa, wv, keep) = (
-                    &mut ws.fluid.advect,
-                    &mut ws.fluid.viscosity,
-                    &mut ws.fluid.viscosity_input,
-                );
-                let scratch = [&mut wa.tmp1, &mut wa.tmp2, &mut wa.src];
-                let scheme = fp.viscous_time;
-                fluid::crank_nicolson::diffuse_in_time(
-                    scheme,
-                    &mut fl.vel,
-                    masks,
-                    bc,
-                    nu,
-                    dt,
-                    solver,
-                    scratch,
-                    wv,
-                    keep,
-                )
-            })
+            .time("viscosity", || viscosity_stage(fl, geom, fp, dt, &mut ws.fluid))
             .map_err(|e| e.at_step(step))?;
         timers.time("boundary", || fluid::boundary::enforce(&mut fl.vel, masks, bc));
         diag.pressure = timers.time("pressure", || {
@@ -325,6 +304,33 @@ impl Simulation {
         state.time += dt as f64;
         Ok(())
     }
+}
+
+/// The viscosity stage: the time scheme of `fp.viscous_time` over `fl.vel`, the advection's
+/// scratch fields lent as the solver's vectors. Returns the solver's iterations.
+fn viscosity_stage(
+    fl: &mut FluidState,
+    geom: &FluidGeometry,
+    fp: &FluidParams,
+    dt: f32,
+    ws: &mut FluidWorkspace,
+) -> SimResult<usize> {
+    let (wa, wv, keep) = (&mut ws.advect, &mut ws.viscosity, &mut ws.viscosity_input);
+    let scratch = [&mut wa.tmp1, &mut wa.tmp2, &mut wa.src];
+    let (scheme, solver) = (fp.viscous_time, &fp.viscosity_solver);
+    let (masks, bc) = (&geom.masks, &geom.bc);
+    fluid::crank_nicolson::diffuse_in_time(
+        scheme,
+        &mut fl.vel,
+        masks,
+        bc,
+        fp.viscosity,
+        dt,
+        solver,
+        scratch,
+        wv,
+        keep,
+    )
 }
 
 /// What the fiber stages see of the world: the domain, its periodic axes, the obstacles and the
