@@ -13,6 +13,7 @@
 //! added in row then slab order: deterministic for any thread count.
 
 use super::project::rhs_row;
+use crate::grid::kernels::reduce::{lane_sums, Tail};
 use crate::grid::mac::max_abs_finite;
 use crate::grid::{CellFlags, MacVelocity};
 use rayon::prelude::*;
@@ -40,26 +41,11 @@ struct Partial {
     div: f32,
 }
 
-/// `(Σ u², Σ u)` of a row in f64, four lanes (vectorizable, fixed order).
+/// `(Σ u², Σ u)` of a row in f64, four lanes, the tail first (vectorizable, fixed order).
 #[inline]
 fn sums(u: &[f32]) -> (f64, f64) {
-    let (mut e4, mut m4) = ([0.0f64; 4], [0.0f64; 4]);
-    let chunks = u.chunks_exact(4);
-    let (mut e, mut m) = (0.0f64, 0.0f64);
-    for &x in chunks.remainder() {
-        e += (x as f64) * (x as f64);
-        m += x as f64;
-    }
-    for c in chunks {
-        for l in 0..4 {
-            e4[l] += (c[l] as f64) * (c[l] as f64);
-            m4[l] += c[l] as f64;
-        }
-    }
-    (
-        e + ((e4[0] + e4[1]) + (e4[2] + e4[3])),
-        m + ((m4[0] + m4[1]) + (m4[2] + m4[3])),
-    )
+    let [e, m] = lane_sums(u, u, |x, _| [x as f64 * x as f64, x as f64], Tail::First);
+    (e, m)
 }
 
 /// Summarize `vel` (see the module docs); `periodic` per axis, `density` ρ (kg/m³).

@@ -6,23 +6,62 @@
 use rayon::prelude::*;
 use std::ops::Range;
 
-/// `Σ a_i b_i` in f64 with four independent accumulators (a fixed order: deterministic).
-#[inline]
-pub(crate) fn dot_lanes(a: &[f32], b: &[f32]) -> f64 {
-    let mut acc = [0.0f64; 4];
+/// Where the entries past the last whole group of four go in a [`lane_sums`]: added one by one
+/// after the four lanes are combined, or summed first and added to the combined lanes. Each caller
+/// keeps its own order, so its results never change bits.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Tail {
+    /// `((l0 + l1) + (l2 + l3)) + t0 + t1 + …`.
+    Last,
+    /// `(t0 + t1 + …) + ((l0 + l1) + (l2 + l3))`.
+    First,
+}
+
+/// `Σ terms(a_i, b_i)` of `N` quantities in f64, each over four independent accumulators (lane
+/// `l` takes the entries `i ≡ l mod 4` of the whole groups of four), the lanes combined pairwise
+/// and the tail placed as `tail` says: a fixed order (deterministic) that vectorizes.
+#[inline(always)]
+pub(crate) fn lane_sums<const N: usize>(
+    a: &[f32],
+    b: &[f32],
+    terms: impl Fn(f32, f32) -> [f64; N],
+    tail: Tail,
+) -> [f64; N] {
+    let mut acc = [[0.0f64; 4]; N];
     let ca = a.chunks_exact(4);
     let cb = b.chunks_exact(4);
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
         for l in 0..4 {
-            acc[l] += x[l] as f64 * y[l] as f64;
+            let t = terms(x[l], y[l]);
+            for q in 0..N {
+                acc[q][l] += t[q];
+            }
         }
     }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let lanes = acc.map(|a| (a[0] + a[1]) + (a[2] + a[3]));
+    let mut s = match tail {
+        Tail::Last => lanes,
+        Tail::First => [0.0; N],
+    };
     for (x, y) in ra.iter().zip(rb) {
-        s += *x as f64 * *y as f64;
+        let t = terms(*x, *y);
+        for q in 0..N {
+            s[q] += t[q];
+        }
+    }
+    if tail == Tail::First {
+        for q in 0..N {
+            s[q] += lanes[q];
+        }
     }
     s
+}
+
+/// `Σ a_i b_i` in f64 with four independent accumulators (a fixed order: deterministic).
+#[inline]
+pub(crate) fn dot_lanes(a: &[f32], b: &[f32]) -> f64 {
+    lane_sums(a, b, |x, y| [x as f64 * y as f64], Tail::Last)[0]
 }
 
 /// `f` over the chunks `[c·chunk, (c+1)·chunk) ∩ [0, n)` of an index range, the results in chunk
@@ -132,5 +171,23 @@ mod tests {
         let p = map_chunks_mut(&mut w, 4096, |start, part| start as f64 + part.len() as f64);
         assert_eq!(p, vec![4096.0, 8192.0, 10_001.0]);
         assert_eq!(totals(&[[1.0, 2.0], [3.0, 4.0]]), [4.0, 6.0]);
+    }
+
+    /// The lanes and the tail in the documented orders, bitwise, on values whose sum depends on
+    /// the order: `1e16` in the lanes absorbs each of two 1s added after it (f64 spacing 2 there)
+    /// but not their sum added at once.
+    #[test]
+    fn lane_sums_add_lanes_and_tail_in_the_stated_order() {
+        let v = [1e16f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0];
+        let one = [1.0f32; 10];
+        let big = 1e16f32 as f64;
+        let last = lane_sums(&v, &one, |a, b| [a as f64 * b as f64], Tail::Last)[0];
+        let first = lane_sums(&v, &one, |a, _| [a as f64], Tail::First)[0];
+        assert_eq!(last, big);
+        assert_eq!(first, big + 2.0);
+        assert_eq!(last.to_bits(), dot_lanes(&v, &one).to_bits());
+        let w = [3.0f32, 1.0, 2.0, 0.5, -1.0];
+        let [sq, s] = lane_sums(&w, &w, |a, _| [a as f64 * a as f64, a as f64], Tail::First);
+        assert_eq!([sq, s], [15.25, 5.5]);
     }
 }
