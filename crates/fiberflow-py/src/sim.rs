@@ -6,14 +6,15 @@
 use crate::convert;
 use crate::views::{Fibers, Fluid, Tracers};
 use crate::{SceneError, SimulationError};
-use fiberflow_core::fluid::PressureSolver;
 use fiberflow_core::session::check_threads;
 use fiberflow_core::{Checkpoint, Session, SimError, Simulation as CoreSim};
-use fiberflow_scene::format::{PressureSolverKind, Scene};
+use fiberflow_scene::convert::report::DomainSummary;
+use fiberflow_scene::format::{ObstacleSpec, PressureSolverKind, Scene};
 use fiberflow_scene::{convert::MAX_TRACERS, Built};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
+use pythonize::pythonize;
 use std::sync::{Mutex, MutexGuard, TryLockError};
 use std::time::Duration;
 
@@ -270,17 +271,11 @@ properties! { Simulation, |this, s, py| this.lock();
     /// Measured heap bytes of the fluid state and solver workspace.
     memory_bytes: s.sim.fluid_bytes();
     /// `dict(size=(Lx,Ly,Lz) m, resolution=(nx,ny,nz), dx=m)`.
-    domain: {
-        let (g, d) = (s.sim.params.grid, PyDict::new(py));
-        d.set_item("size", convert::t3(g.extent()))?;
-        d.set_item("resolution", (g.n[0], g.n[1], g.n[2]))?;
-        d.set_item("dx", convert::decimal(g.dx))?;
-        d
-    };
+    domain: pythonize(py, &DomainSummary::from(s.sim.params.grid))?;
     /// `dict(face name -> dict(type=..., ...))` for the six faces.
     boundaries: convert::boundaries(py, &s.sim.params.boundaries.faces)?;
     /// `[dict(type="box", min, max) | dict(type="sphere", center, radius)]`.
-    obstacles: convert::obstacles(py, &s.sim.params.obstacles)?;
+    obstacles: pythonize(py, &s.sim.params.obstacles.iter().map(ObstacleSpec::from).collect::<Vec<_>>())?;
     /// Kinematic viscosity ν (m²/s), ≥ 0.
     viscosity: convert::decimal(s.sim.params.fluid.viscosity)
         => set_viscosity(nu: f64) s.sim.set_viscosity(nu).map_err(sim_err);
@@ -288,15 +283,9 @@ properties! { Simulation, |this, s, py| this.lock();
     pressure_tolerance: s.sim.params.fluid.pressure.tolerance
         => set_pressure_tolerance(tol: f64) s.sim.set_pressure_tolerance(tol).map_err(sim_err);
     /// Pressure solver: "mgpcg", "pcg" or "relaxation".
-    pressure_solver: match s.sim.params.fluid.pressure.solver {
-        PressureSolver::Mgpcg => "mgpcg",
-        PressureSolver::Pcg => "pcg",
-        PressureSolver::Relaxation => "relaxation",
-    } => set_pressure_solver(name: &str) {
-        let k = PressureSolverKind::from_name(name).ok_or_else(|| {
-            value_err(format!("pressure_solver must be \"mgpcg\", \"pcg\" or \"relaxation\" (got {name:?})"))
-        })?;
-        s.sim.params.fluid.pressure.solver = k.into();
+    pressure_solver: PressureSolverKind::from(s.sim.params.fluid.pressure.solver).name()
+        => set_pressure_solver(name: &str) {
+        s.sim.params.fluid.pressure.solver = PressureSolverKind::parse(name).map_err(value_err)?.into();
         Ok(())
     };
     /// Largest |speed| (m/s) over the inflow faces; setting it scales every inflow face (signs

@@ -26,11 +26,7 @@ fn array_in<T: Element + Copy + for<'p> FromPyObject<'p>>(
         Err(_) => format!("a {} that does not convert", a.get_type().name()?),
     };
     let dims: Vec<String> = shape.iter().map(|d| d.map_or("n".into(), |x| x.to_string())).collect();
-    let dtype = if std::mem::size_of::<T>() == 4 {
-        "float32"
-    } else {
-        "float"
-    };
+    let dtype = ["float", "float32"][(std::mem::size_of::<T>() == 4) as usize];
     Err(PyValueError::new_err(format!(
         "{what} must be a {dtype} array of shape ({}) (got {got})",
         dims.join(", ")
@@ -40,10 +36,7 @@ fn array_in<T: Element + Copy + for<'p> FromPyObject<'p>>(
 /// `(n, 3)` points (m) or forces (N) as f32 rows.
 fn rows_in(a: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 3]>> {
     let flat: Vec<f64> = array_in(a, what, &[None, Some(3)])?;
-    Ok(flat
-        .chunks_exact(3)
-        .map(|r| [r[0] as f32, r[1] as f32, r[2] as f32])
-        .collect())
+    Ok(flat.chunks_exact(3).map(|r| [0, 1, 2].map(|a| r[a] as f32)).collect())
 }
 
 /// The fluid of a simulation: face velocities, pressure, forcing.
@@ -93,10 +86,8 @@ impl Fluid {
     /// Add point forces `forces` (N, shape (n, 3)) at `points` (m, (n, 3)) to the fluid's force
     /// accumulator, spread with the trilinear weights; applied during the next step.
     fn add_force(&self, points: &Bound<'_, PyAny>, forces: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (pts, fs) = (
-            rows_in(points, "add_force: points")?,
-            rows_in(forces, "add_force: forces")?,
-        );
+        let pts = rows_in(points, "add_force: points")?;
+        let fs = rows_in(forces, "add_force: forces")?;
         let mut s = self.0.get().lock()?;
         s.sim.add_point_forces(&pts, &fs).map_err(sim_err)
     }

@@ -108,7 +108,7 @@ pub fn n_key(d: &Domain) -> Vec<Seg> {
     }
 }
 
-fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
+pub(crate) fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
     Ok(match spec {
         BoundarySpec::NoSlip => Boundary::NoSlip,
         BoundarySpec::FreeSlip => Boundary::FreeSlip,

@@ -17,6 +17,7 @@ pub mod domain;
 pub mod enums;
 pub mod fibers;
 pub mod limits;
+pub mod report;
 
 use crate::format::{Integrator, Output, Scene, TracerSourceKind, Tracers};
 use crate::{Invalid, Seg};
@@ -36,8 +37,11 @@ pub const MAX_TRACERS: i64 = TracerParams::MAX_COUNT as i64;
 /// Everything a simulation needs from a scene.
 #[derive(Clone, Debug)]
 pub struct Built {
+    /// The scene's name.
     pub name: String,
+    /// The scene's description.
     pub description: String,
+    /// The core's parameters.
     pub params: SimParams,
     /// Time step (s).
     pub dt: f64,
@@ -51,10 +55,13 @@ pub struct Built {
     pub frames: u64,
     /// Constant part of the body acceleration (m/s²) and the oscillation (amplitude, period).
     pub base_acceleration: [f64; 3],
+    /// The oscillating part: amplitude (m/s²) and period (s).
     pub oscillation: Option<([f64; 3], f64)>,
     /// The fibers as the core holds them (pins and drives set).
     pub fiber_set: FiberSet,
+    /// The tracer settings, if any.
     pub tracers: Option<Tracers>,
+    /// Output settings.
     pub output: Output,
     /// Estimated peak memory (bytes) of a run, checkpoints and the reset copy included.
     pub memory_bytes: usize,

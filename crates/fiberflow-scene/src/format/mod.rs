@@ -206,6 +206,7 @@ pub enum BoundarySpec {
 }
 
 impl BoundarySpec {
+    /// The `type` key of the spec.
     pub fn type_name(&self) -> &'static str {
         match self {
             BoundarySpec::NoSlip => "no_slip",
@@ -223,8 +224,11 @@ impl BoundarySpec {
 #[serde(rename_all = "snake_case")]
 pub enum ProfileKind {
     #[default]
+    /// The same speed over the whole face.
     Uniform,
+    /// Poiseuille-like: zero at the face's edges, peak at its centre.
     Parabolic,
+    /// Uniform inside a disk (`center`, `radius`), zero outside.
     Disk,
 }
 
@@ -281,6 +285,7 @@ pub enum PressureSolverKind {
 }
 
 impl PressureSolverKind {
+    /// The scene format's name of the solver.
     pub fn name(self) -> &'static str {
         match self {
             Self::Mgpcg => "mgpcg",
@@ -288,6 +293,7 @@ impl PressureSolverKind {
             Self::Relaxation => "relaxation",
         }
     }
+    /// The solver of a scene-format name.
     pub fn from_name(s: &str) -> Option<Self> {
         match s {
             "mgpcg" => Some(Self::Mgpcg),
@@ -295,6 +301,11 @@ impl PressureSolverKind {
             "relaxation" => Some(Self::Relaxation),
             _ => None,
         }
+    }
+    /// [`Self::from_name`], or the message that names the choices.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        Self::from_name(s)
+            .ok_or_else(|| format!("pressure_solver must be \"mgpcg\", \"pcg\" or \"relaxation\" (got {s:?})"))
     }
 }
 
