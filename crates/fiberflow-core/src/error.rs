@@ -2,13 +2,17 @@
 use std::fmt;
 
 #[derive(Clone, Debug, PartialEq)]
+/// Why a simulation call failed.
 pub enum SimError {
     /// A parameter is out of range; the message names it.
     InvalidParameter(String),
     /// A stage produced NaN/Inf or a blow-up.
     Diverged {
+        /// The stage that failed (its timer name).
         stage: &'static str,
+        /// The step it failed in.
         step: u64,
+        /// What went wrong, in one line.
         detail: String,
     },
     /// A time step above a method's stability limit.
@@ -40,6 +44,7 @@ impl SimError {
 
 impl std::error::Error for SimError {}
 
+/// The result of a simulation call.
 pub type SimResult<T> = Result<T, SimError>;
 
 /// Shorthand for an [`SimError::InvalidParameter`].

@@ -18,6 +18,7 @@
 //! ([`Workspace`]) are kept apart.
 //!
 //! All quantities are SI. Parallel with rayon; results are bitwise identical for any thread count.
+#![warn(missing_docs)]
 
 pub mod blowup;
 pub mod checkpoint;

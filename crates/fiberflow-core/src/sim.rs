@@ -32,10 +32,15 @@ use serde::{Deserialize, Serialize};
 /// Everything that defines a simulation and is not state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimParams {
+    /// The grid.
     pub grid: GridDims,
+    /// The condition on each domain face.
     pub boundaries: DomainBoundaries,
+    /// Static solid obstacles.
     pub obstacles: Vec<Obstacle>,
+    /// Fluid properties and solver choices.
     pub fluid: FluidParams,
+    /// Fiber–fluid coupling.
     pub coupling: CouplingParams,
     /// Fiber gravity, penalty and integrator.
     pub fibers: FiberParams,
@@ -56,6 +61,7 @@ pub struct SimParams {
 }
 
 impl SimParams {
+    /// Defaults on `grid`.
     pub fn new(grid: GridDims) -> Self {
         Self {
             grid,
@@ -80,8 +86,11 @@ pub struct SimState {
     pub time: f64,
     /// Steps taken.
     pub step: u64,
+    /// Velocity, pressure and force fields.
     pub fluid: FluidState,
+    /// The fibers.
     pub fibers: FiberSet,
+    /// The tracer markers.
     pub tracers: TracerSet,
 }
 
@@ -133,11 +142,15 @@ pub struct Simulation {
     /// The inputs; `boundaries` and `obstacles` are the source of `geometry` (change them through
     /// [`Simulation::set_boundaries`], or edit them and call [`Simulation::rebuild_geometry`]).
     pub params: SimParams,
+    /// Everything a checkpoint holds.
     pub state: SimState,
     /// Derived from `params` by [`Simulation::rebuild_geometry`] alone.
     pub geometry: FluidGeometry,
+    /// Scratch of the stages.
     pub workspace: Workspace,
+    /// Per-stage wall times of the last step.
     pub timers: StageTimes,
+    /// Figures of the last step.
     pub diagnostics: Diagnostics,
 }
 
@@ -152,6 +165,7 @@ fn geometry_of(params: &SimParams) -> SimResult<FluidGeometry> {
 }
 
 impl Simulation {
+    /// A simulation of `params` (validated) with the fluid at rest and no fibers.
     pub fn new(params: SimParams) -> SimResult<Self> {
         let geometry = geometry_of(&params)?;
         let workspace = Workspace {

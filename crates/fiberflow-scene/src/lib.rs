@@ -5,6 +5,7 @@
 //! ([`schema_json`]), and the conversion into the core's parameters and initial state
 //! ([`convert::build`]), which refuses a scene too large for memory before allocating it. Every error is one line naming the source, the line and column, and the key:
 //! `scenes/x.toml:12:1: fluid.viscosity: must be ≥ 0 (got -1)`.
+#![warn(missing_docs)]
 
 pub mod convert;
 pub mod format;
@@ -19,7 +20,9 @@ use std::fmt;
 /// A key path into the scene document: table keys and array indices.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Seg {
+    /// A table key.
     Key(String),
+    /// An array index.
     Index(usize),
 }
 
@@ -72,6 +75,7 @@ pub struct SceneError {
     pub line: Option<(usize, usize)>,
     /// Dotted key path (empty for syntax errors).
     pub key: String,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -95,11 +99,14 @@ impl std::error::Error for SceneError {}
 /// A validation failure before it is located in the text: the key path and the message.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Invalid {
+    /// The key path of the offending value.
     pub path: Vec<Seg>,
+    /// What is wrong.
     pub message: String,
 }
 
 impl Invalid {
+    /// A failure at `path`.
     pub fn new(path: Vec<Seg>, message: impl Into<String>) -> Self {
         Self {
             path,
@@ -111,7 +118,9 @@ impl Invalid {
 /// Where a scene came from, so errors can point into it.
 #[derive(Clone, Copy, Debug)]
 pub enum Text<'a> {
+    /// TOML text (errors get line and column).
     Toml(&'a str),
+    /// JSON (errors name the key only).
     Json,
 }
 

@@ -11,7 +11,9 @@ const W: usize = B + 1;
 /// A symmetric banded matrix of order `n` (lower band stored).
 #[derive(Clone, Debug, Default)]
 pub struct Banded {
+    /// Order of the matrix.
     pub n: usize,
+    /// The lower band, row by row.
     pub a: Vec<f64>,
 }
 

@@ -17,6 +17,7 @@ pub struct FiberEnvironment<'a> {
     pub extent: [f32; 3],
     /// Periodic axes (no walls there).
     pub periodic: [bool; 3],
+    /// Solid obstacles the fibers meet.
     pub obstacles: &'a [Obstacle],
     /// Fluid density ρ (kg/m³), for buoyancy.
     pub fluid_density: f32,

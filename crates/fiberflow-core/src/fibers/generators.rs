@@ -68,8 +68,11 @@ pub fn line(start: [f64; 3], dir: [f64; 3], length: f64, n: usize) -> Vec<[f64; 
 /// axis with a count of 1. Strands are ordered with the first in-plane axis fastest.
 #[derive(Clone, Debug)]
 pub struct StrandGrid {
+    /// Lower corner of the root rectangle (m).
     pub root_min: [f64; 3],
+    /// Upper corner of the root rectangle (m).
     pub root_max: [f64; 3],
+    /// Strands along the two in-plane axes.
     pub count: [usize; 2],
     /// Growth direction (any length; normalized here).
     pub direction: [f64; 3],
@@ -121,13 +124,19 @@ impl StrandGrid {
 /// about `root` normal to the direction.
 #[derive(Clone, Debug)]
 pub struct Bundle {
+    /// Centre of the root disk (m).
     pub root: [f64; 3],
     /// Disk radius (m), ≥ 0.
     pub radius: f64,
+    /// Number of fibers.
     pub count: usize,
+    /// Growth direction (any length; normalized here).
     pub direction: [f64; 3],
+    /// Fiber length (m).
     pub length: f64,
+    /// Particles per fiber (≥ 2).
     pub particles: usize,
+    /// Seed of the random placement.
     pub seed: u64,
 }
 
@@ -168,11 +177,17 @@ impl Bundle {
 /// position uniform among those that keep the whole fiber inside `[region_min, region_max]`.
 #[derive(Clone, Debug)]
 pub struct RandomFibers {
+    /// Lower corner of the region (m).
     pub region_min: [f64; 3],
+    /// Upper corner of the region (m).
     pub region_max: [f64; 3],
+    /// Number of fibers.
     pub count: usize,
+    /// Fiber length (m).
     pub length: f64,
+    /// Particles per fiber (≥ 2).
     pub particles: usize,
+    /// Seed of the random placement.
     pub seed: u64,
 }
 

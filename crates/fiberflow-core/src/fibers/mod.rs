@@ -136,7 +136,10 @@ impl FiberMaterial {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
 pub enum DragLaw {
     /// Isotropic drag coefficient `c` (kg/s) per particle (the original).
-    Constant { c: f32 },
+    Constant {
+        /// Drag coefficient (kg/s) per particle.
+        c: f32,
+    },
     /// Anisotropic slender-body drag (Cox 1970) from the fiber's radius and length and the fluid's
     /// dynamic viscosity μ = ρν.
     #[default]
@@ -146,7 +149,9 @@ pub enum DragLaw {
     /// fiber's radius and length and the fluid's ρ and ν; `normal_cd` / `tangential_cd` replace
     /// the correlations by constants.
     Cylinder {
+        /// Constant normal drag coefficient (None: the correlation).
         normal_cd: Option<f32>,
+        /// Constant tangential drag coefficient (None: the correlation).
         tangential_cd: Option<f32>,
     },
 }
@@ -168,13 +173,21 @@ pub enum Drive {
     Pin,
     /// `anchor + amplitude·sin(2π·frequency·t + phase)`; amplitude in m, frequency in Hz, phase in rad.
     Sinusoid {
+        /// Amplitude (m) per axis.
         amplitude: [f32; 3],
+        /// Frequency (Hz).
         frequency: f32,
+        /// Phase (rad).
         phase: f32,
     },
     /// Piecewise-linear path through absolute `points` (m) at increasing `times` (s); held at the
     /// first point before `times[0]` and at the last after the end.
-    Path { times: Vec<f32>, points: Vec<[f32; 3]> },
+    Path {
+        /// Times (s), increasing.
+        times: Vec<f32>,
+        /// Positions (m) at those times.
+        points: Vec<[f32; 3]>,
+    },
 }
 
 impl Drive {
@@ -257,6 +270,7 @@ pub struct Constraint {
     pub particle: usize,
     /// Position (m) when the constraint was made.
     pub anchor: [f32; 3],
+    /// How the particle moves.
     pub drive: Drive,
 }
 
@@ -267,7 +281,10 @@ pub enum FiberIntegrator {
     #[default]
     ImplicitEuler,
     /// The original explicit symplectic Euler, `substeps` equal substeps per step (≥ 1).
-    SymplecticEuler { substeps: u32 },
+    SymplecticEuler {
+        /// Substeps per step (≥ 1).
+        substeps: u32,
+    },
 }
 
 /// Fiber-side parameters of a simulation.

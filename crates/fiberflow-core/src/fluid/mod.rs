@@ -99,6 +99,7 @@ pub struct FluidState {
 }
 
 impl FluidState {
+    /// A fluid at rest on `dims`.
     pub fn new(dims: GridDims) -> Self {
         Self {
             vel: MacVelocity::zeros(dims),
@@ -129,6 +130,7 @@ impl FluidState {
         };
         self.pressure_dt = dt;
     }
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         4 * (self.vel.c.iter().map(Vec::len).sum::<usize>() * 2 + self.pressure.len())
     }
@@ -153,6 +155,7 @@ impl FluidGeometry {
         let masks = FaceMasks::build(&flags, &bc);
         Self { flags, masks, bc }
     }
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.flags.solid.len() + self.masks.fixed.iter().map(Vec::len).sum::<usize>()
     }
@@ -161,14 +164,18 @@ impl FluidGeometry {
 /// Fluid scratch.
 #[derive(Debug)]
 pub struct FluidWorkspace {
+    /// Scratch face fields of the advection (lent to the viscosity).
     pub advect: advect::AdvectWorkspace,
+    /// Stencil tables of the viscosity solve.
     pub viscosity: viscosity::ViscosityWorkspace,
+    /// Scratch of the pressure solve.
     pub pressure: project::PressureWorkspace,
     /// The input of a Crank–Nicolson viscosity step (allocated on first use).
     pub viscosity_input: Option<MacVelocity>,
 }
 
 impl FluidWorkspace {
+    /// Scratch sized for `geom`.
     pub fn new(geom: &FluidGeometry) -> Self {
         Self {
             advect: advect::AdvectWorkspace::new(geom.flags.dims),
@@ -177,6 +184,7 @@ impl FluidWorkspace {
             viscosity_input: None,
         }
     }
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         let input = self
             .viscosity_input

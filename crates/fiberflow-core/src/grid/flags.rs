@@ -12,22 +12,32 @@ use serde::{Deserialize, Serialize};
 /// The six domain faces, indexed `2·axis + side` (side 0 = low, 1 = high).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Face {
+    /// The face at x = 0.
     XMin = 0,
+    /// The face at x = Lx.
     XMax = 1,
+    /// The face at y = 0.
     YMin = 2,
+    /// The face at y = Ly.
     YMax = 3,
+    /// The face at z = 0.
     ZMin = 4,
+    /// The face at z = Lz.
     ZMax = 5,
 }
 
 impl Face {
+    /// The six faces in index order.
     pub const ALL: [Face; 6] = [Face::XMin, Face::XMax, Face::YMin, Face::YMax, Face::ZMin, Face::ZMax];
+    /// The axis normal to the face (0, 1, 2).
     pub fn axis(self) -> usize {
         self as usize / 2
     }
+    /// The side: 0 low, 1 high.
     pub fn side(self) -> usize {
         self as usize % 2
     }
+    /// The face's name in the scene format (`x_min`, …).
     pub fn name(self) -> &'static str {
         ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"][self as usize]
     }
@@ -44,7 +54,12 @@ pub enum InflowProfile {
     Parabolic,
     /// `speed` inside a disk of `radius` (m) around `center` (world metres, projected onto the
     /// face); the rest of the face is a no-slip wall — a localized source such as a smoke nozzle.
-    Disk { center: [f32; 3], radius: f32 },
+    Disk {
+        /// Centre (m).
+        center: [f32; 3],
+        /// Radius (m).
+        radius: f32,
+    },
 }
 
 /// The condition on one domain face.
@@ -57,9 +72,17 @@ pub enum Boundary {
     FreeSlip,
     /// Zero normal velocity, prescribed tangential wall velocity (m/s), e.g. a cavity lid.
     /// The component along the face normal is ignored.
-    MovingWall { velocity: [f32; 3] },
+    MovingWall {
+        /// Tangential wall velocity (m/s).
+        velocity: [f32; 3],
+    },
     /// Prescribed normal velocity *into* the domain (m/s, > 0) with a profile; no-slip tangentially.
-    Inflow { speed: f32, profile: InflowProfile },
+    Inflow {
+        /// Inflow speed (m/s) into the domain.
+        speed: f32,
+        /// How the speed varies over the face.
+        profile: InflowProfile,
+    },
     /// Open face: pressure 0 Pa outside, zero-gradient velocity.
     Outflow,
     /// Wraps to the opposite face; both faces of an axis must be periodic.
@@ -83,6 +106,7 @@ impl Boundary {
 /// Boundaries of the six faces, indexed by [`Face`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 pub struct DomainBoundaries {
+    /// The condition on each face, in [`Face`] order.
     pub faces: [Boundary; 6],
 }
 
@@ -91,16 +115,20 @@ impl DomainBoundaries {
     pub fn closed() -> Self {
         Self::default()
     }
+    /// The condition on face `f`.
     pub fn get(&self, f: Face) -> &Boundary {
         &self.faces[f as usize]
     }
+    /// Set the condition on face `f`.
     pub fn set(&mut self, f: Face, b: Boundary) -> &mut Self {
         self.faces[f as usize] = b;
         self
     }
+    /// Whether `axis` is periodic.
     pub fn periodic(&self, axis: usize) -> bool {
         matches!(self.faces[2 * axis], Boundary::Periodic)
     }
+    /// Which axes are periodic.
     pub fn periodic_axes(&self) -> [bool; 3] {
         [self.periodic(0), self.periodic(1), self.periodic(2)]
     }
@@ -144,9 +172,19 @@ impl DomainBoundaries {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Obstacle {
     /// Axis-aligned box `[min, max]`.
-    Box { min: [f32; 3], max: [f32; 3] },
+    Box {
+        /// Lower corner (m).
+        min: [f32; 3],
+        /// Upper corner (m).
+        max: [f32; 3],
+    },
     /// Sphere.
-    Sphere { center: [f32; 3], radius: f32 },
+    Sphere {
+        /// Centre (m).
+        center: [f32; 3],
+        /// Radius (m).
+        radius: f32,
+    },
 }
 
 impl Obstacle {
@@ -199,7 +237,9 @@ impl Obstacle {
 /// Per-cell solid flags (1 = solid obstacle, 0 = fluid), indexed like the pressure.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CellFlags {
+    /// The grid.
     pub dims: GridDims,
+    /// One byte per cell.
     pub solid: Vec<u8>,
 }
 
@@ -227,9 +267,11 @@ impl CellFlags {
         f
     }
     #[inline]
+    /// Whether cell `(i, j, k)` is solid.
     pub fn is_solid(&self, i: usize, j: usize, k: usize) -> bool {
         self.solid[self.dims.cell(i, j, k)] != 0
     }
+    /// Number of fluid cells.
     pub fn fluid_cells(&self) -> usize {
         self.solid.iter().filter(|&&s| s == 0).count()
     }
@@ -246,6 +288,7 @@ pub struct FaceMasks {
 }
 
 impl FaceMasks {
+    /// The masks of `flags` under the boundaries `bc`.
     pub fn build(flags: &CellFlags, bc: &DomainBoundaries) -> Self {
         let dims = flags.dims;
         let n = dims.n;

@@ -27,18 +27,22 @@ pub struct GridDims {
 }
 
 impl GridDims {
+    /// `nx × ny × nz` cells of size `dx` (m).
     pub fn new(nx: usize, ny: usize, nz: usize, dx: f32) -> Self {
         Self { n: [nx, ny, nz], dx }
     }
     #[inline]
+    /// Cells along x.
     pub fn nx(&self) -> usize {
         self.n[0]
     }
     #[inline]
+    /// Cells along y.
     pub fn ny(&self) -> usize {
         self.n[1]
     }
     #[inline]
+    /// Cells along z.
     pub fn nz(&self) -> usize {
         self.n[2]
     }
@@ -104,12 +108,14 @@ impl GridDims {
 /// The face-centred velocity field `(u, v, w)`, m/s, laid out as in the module table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MacVelocity {
+    /// The grid.
     pub dims: GridDims,
     /// Components indexed by axis: `c[0] = u`, `c[1] = v`, `c[2] = w`.
     pub c: [Vec<f32>; 3],
 }
 
 impl MacVelocity {
+    /// A zero field on `dims`.
     pub fn zeros(dims: GridDims) -> Self {
         Self {
             dims,
@@ -120,12 +126,15 @@ impl MacVelocity {
             ],
         }
     }
+    /// The x-face component.
     pub fn u(&self) -> &[f32] {
         &self.c[0]
     }
+    /// The y-face component.
     pub fn v(&self) -> &[f32] {
         &self.c[1]
     }
+    /// The z-face component.
     pub fn w(&self) -> &[f32] {
         &self.c[2]
     }

@@ -69,6 +69,7 @@ pub struct Peskin4Nodes {
 
 impl Peskin4Nodes {
     #[inline]
+    /// The stencil of a point at `pos` (m), wrapping on the `periodic` axes.
     pub fn new(dims: &GridDims, pos: [f32; 3], periodic: [bool; 3]) -> Self {
         let inv = 1.0 / dims.dx;
         let face = std::array::from_fn(|b| axis_nodes(pos[b] * inv, dims.n[b] + 1, dims.n[b], periodic[b]));

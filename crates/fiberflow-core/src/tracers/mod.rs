@@ -49,7 +49,12 @@ pub enum TracerSource {
     /// At random points of fluid cells.
     Interior,
     /// Uniformly in the box `[min, max]` (m) (points in solid cells are redrawn).
-    Region { min: [f32; 3], max: [f32; 3] },
+    Region {
+        /// Lower corner (m).
+        min: [f32; 3],
+        /// Upper corner (m).
+        max: [f32; 3],
+    },
 }
 
 /// Tracer parameters.
@@ -82,7 +87,9 @@ impl Default for TracerParams {
 /// The markers: positions (m, `(n, 3)` float32) and speeds (m/s, `(n,)`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TracerSet {
+    /// Positions (m).
     pub pos: Vec<[f32; 3]>,
+    /// Speeds over the last step (m/s).
     pub speed: Vec<f32>,
     /// Original index of the tracer in each slot (slots are reordered for cache locality).
     pub ids: Vec<u32>,
@@ -97,7 +104,9 @@ pub struct TracerSet {
 /// The world the tracers move in.
 #[derive(Clone, Copy, Debug)]
 pub struct TracerDomain<'a> {
+    /// Solid cells (markers there respawn).
     pub flags: &'a CellFlags,
+    /// The domain's boundaries (wrap on periodic axes).
     pub bc: &'a DomainBoundaries,
 }
 
@@ -243,9 +252,11 @@ impl TracerSet {
             steps: 0,
         }
     }
+    /// Number of markers.
     pub fn len(&self) -> usize {
         self.pos.len()
     }
+    /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
     }

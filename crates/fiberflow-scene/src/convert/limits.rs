@@ -149,11 +149,13 @@ pub fn human_bytes(b: usize) -> String {
 /// What a scene asks for, counted before anything is allocated.
 #[derive(Clone, Debug)]
 pub struct Demand {
+    /// The grid.
     pub grid: GridDims,
     /// The key that set the grid's size.
     pub grid_key: Vec<Seg>,
     /// Particles of each `[[fibers]]` table, with the key of its count.
     pub fibers: Vec<(usize, Vec<Seg>)>,
+    /// Tracer markers.
     pub tracers: usize,
 }
 

@@ -13,7 +13,9 @@ use rayon::prelude::*;
 /// An axis-aligned box `[lo, hi]` (m).
 #[derive(Clone, Copy, Debug)]
 pub struct Aabb {
+    /// Lower corner (m).
     pub lo: [f32; 3],
+    /// Upper corner (m).
     pub hi: [f32; 3],
 }
 

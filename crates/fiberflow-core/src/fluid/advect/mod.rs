@@ -43,11 +43,14 @@ pub enum AdvectionScheme {
 pub struct AdvectWorkspace {
     /// Copy of the velocity before advection (the advecting field).
     pub src: MacVelocity,
+    /// Scratch field (intermediate results of the multi-pass schemes).
     pub tmp1: MacVelocity,
+    /// Second scratch field.
     pub tmp2: MacVelocity,
 }
 
 impl AdvectWorkspace {
+    /// Zeroed fields of `dims`.
     pub fn new(dims: GridDims) -> Self {
         Self {
             src: MacVelocity::zeros(dims),
@@ -55,6 +58,7 @@ impl AdvectWorkspace {
             tmp2: MacVelocity::zeros(dims),
         }
     }
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         12 * self.src.c.iter().map(Vec::len).sum::<usize>()
     }

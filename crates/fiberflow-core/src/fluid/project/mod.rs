@@ -91,6 +91,7 @@ impl Default for PressureParams {
 /// What one solve did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolveStats {
+    /// Iterations taken (CG iterations, or SOR sweeps).
     pub iterations: usize,
     /// Final relative residual ‖r‖₂/‖b‖₂.
     pub residual: f64,

@@ -42,6 +42,7 @@ pub(super) const KNOWN_HI: u32 = 1 << 31;
 pub(super) const FACE_BITS: u32 = KNOWN_LO - 1;
 
 impl ViscosityWorkspace {
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.mask
             .iter()

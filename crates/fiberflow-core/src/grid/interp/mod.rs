@@ -188,6 +188,7 @@ pub struct VelocitySampler<'a> {
 }
 
 impl<'a> VelocitySampler<'a> {
+    /// A sampler of `vel`, wrapping on the `periodic` axes.
     pub fn new(vel: &'a MacVelocity, periodic: [bool; 3]) -> Self {
         let d = vel.dims;
         for a in 0..3 {
