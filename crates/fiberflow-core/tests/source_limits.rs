@@ -121,11 +121,7 @@ fn prev_is_ident(c: &[char], i: usize) -> bool {
 
 /// A `'` opening a character literal (`'x'`, `'\n'`), not a lifetime (`'a`).
 fn is_char_literal(c: &[char], i: usize) -> bool {
-    match (c.get(i + 1), c.get(i + 2)) {
-        (Some('\\'), _) => true,
-        (Some(_), Some('\'')) => true,
-        _ => false,
-    }
+    matches!((c.get(i + 1), c.get(i + 2)), (Some('\\'), _) | (Some(_), Some('\'')))
 }
 
 /// `(name, first line, line count)` of every function with a body.
