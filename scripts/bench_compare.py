@@ -118,7 +118,7 @@ def main() -> None:
     keys = [k for k in runs["new"] if k in runs["old"]]
     print(f"# {a.old} (old) against {a.new} (new): median ms over {a.rounds} alternating rounds, "
           f"profile {a.profile}, fluid {' '.join(a.fluid_args)}, lagrangian {' '.join(a.lagrangian_args)}")
-    print(f"| bench | section | figure | old ms | new ms | new/old |")
+    print("| bench | section | figure | old ms | new ms | new/old |")
     print("|---|---|---|---|---|---|")
     for bench, section, label in keys:
         old = statistics.median(runs["old"][(bench, section, label)])
