@@ -154,7 +154,8 @@ mod tests {
     /// The same sum, bitwise, with 1, 2 and 3 threads, and the exact value for integers.
     #[test]
     fn chunked_sums_do_not_depend_on_the_thread_count() {
-        let v: Vec<f32> = (0..100_003).map(|i| ((i * 7919) % 1009) as f32 * 1e-3 - 0.5).collect();
+        let n = if cfg!(miri) { 5_003 } else { 100_003 };
+        let v: Vec<f32> = (0..n).map(|i| ((i * 7919) % 1009) as f32 * 1e-3 - 0.5).collect();
         let sums: Vec<(u64, u64)> = [1, 2, 3]
             .map(|t| {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
