@@ -32,10 +32,15 @@ use serde::{Deserialize, Serialize};
 /// Everything that defines a simulation and is not state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimParams {
+    /// The grid.
     pub grid: GridDims,
+    /// The condition on each domain face.
     pub boundaries: DomainBoundaries,
+    /// Static solid obstacles.
     pub obstacles: Vec<Obstacle>,
+    /// Fluid properties and solver choices.
     pub fluid: FluidParams,
+    /// Fiber–fluid coupling.
     pub coupling: CouplingParams,
     /// Fiber gravity, penalty and integrator.
     pub fibers: FiberParams,
@@ -56,6 +61,7 @@ pub struct SimParams {
 }
 
 impl SimParams {
+    /// Defaults on `grid`.
     pub fn new(grid: GridDims) -> Self {
         Self {
             grid,
@@ -80,8 +86,11 @@ pub struct SimState {
     pub time: f64,
     /// Steps taken.
     pub step: u64,
+    /// Velocity, pressure and force fields.
     pub fluid: FluidState,
+    /// The fibers.
     pub fibers: FiberSet,
+    /// The tracer markers.
     pub tracers: TracerSet,
 }
 
@@ -134,11 +143,15 @@ pub struct Simulation {
     /// The inputs; `boundaries` and `obstacles` are the source of `geometry` (change them through
     /// [`Simulation::set_boundaries`], or edit them and call [`Simulation::rebuild_geometry`]).
     pub params: SimParams,
+    /// Everything a checkpoint holds.
     pub state: SimState,
     /// Derived from `params` by [`Simulation::rebuild_geometry`] alone.
     pub geometry: FluidGeometry,
+    /// Scratch of the stages.
     pub workspace: Workspace,
+    /// Per-stage wall times of the last step.
     pub timers: StageTimes,
+    /// Figures of the last step.
     pub diagnostics: Diagnostics,
     /// Functions driving `"velocity"` faces, evaluated before every substep.
     pub drivers: crate::boundary_driver::BoundaryDrivers,
@@ -155,6 +168,7 @@ fn geometry_of(params: &SimParams) -> SimResult<FluidGeometry> {
 }
 
 impl Simulation {
+    /// A simulation of `params` (validated) with the fluid at rest and no fibers.
     pub fn new(params: SimParams) -> SimResult<Self> {
         let geometry = geometry_of(&params)?;
         let workspace = Workspace {
@@ -281,24 +295,7 @@ impl Simulation {
             predictor.advect(fl, geom, fp, dt, &mut ws.fluid.advect, forcing)
         })?;
         diag.viscosity_iterations = timers
-            .time("viscosity", || {
-                let (nu, solver) = (fp.viscosity, &fp.viscosity_solver);
-                let (wa, wv, keep) = (&mut ws.fluid.advect, &mut ws.fluid.viscosity, &mut fl.force);
-                let scratch = [&mut wa.tmp1, &mut wa.tmp2, &mut wa.src];
-                let scheme = fp.viscous_time;
-                fluid::crank_nicolson::diffuse_in_time(
-                    scheme,
-                    &mut fl.vel,
-                    masks,
-                    bc,
-                    nu,
-                    dt,
-                    solver,
-                    scratch,
-                    wv,
-                    keep,
-                )
-            })
+            .time("viscosity", || viscosity_stage(fl, geom, fp, dt, &mut ws.fluid))
             .map_err(|e| e.at_step(step))?;
         timers.time("boundary", || fluid::boundary::enforce(&mut fl.vel, masks, bc));
         diag.pressure = timers.time("pressure", || {
@@ -331,6 +328,33 @@ impl Simulation {
         state.time += dt as f64;
         Ok(())
     }
+}
+
+/// The viscosity stage: the time scheme of `fp.viscous_time` over `fl.vel`, the advection's
+/// scratch fields lent as the solver's vectors. Returns the solver's iterations.
+fn viscosity_stage(
+    fl: &mut FluidState,
+    geom: &FluidGeometry,
+    fp: &FluidParams,
+    dt: f32,
+    ws: &mut FluidWorkspace,
+) -> SimResult<usize> {
+    let (wa, wv, keep) = (&mut ws.advect, &mut ws.viscosity, &mut fl.force);
+    let scratch = [&mut wa.tmp1, &mut wa.tmp2, &mut wa.src];
+    let (scheme, solver) = (fp.viscous_time, &fp.viscosity_solver);
+    let (masks, bc) = (&geom.masks, &geom.bc);
+    fluid::crank_nicolson::diffuse_in_time(
+        scheme,
+        &mut fl.vel,
+        masks,
+        bc,
+        fp.viscosity,
+        dt,
+        solver,
+        scratch,
+        wv,
+        keep,
+    )
 }
 
 /// What the fiber stages see of the world: the domain, its periodic axes, the obstacles and the

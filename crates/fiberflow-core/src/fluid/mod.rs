@@ -13,6 +13,7 @@ pub mod advect;
 pub mod boundary;
 pub mod crank_nicolson;
 pub mod forces;
+pub(crate) mod linalg;
 pub mod net_flux;
 pub mod project;
 pub mod splitting;
@@ -99,6 +100,7 @@ pub struct FluidState {
 }
 
 impl FluidState {
+    /// A fluid at rest on `dims`.
     pub fn new(dims: GridDims) -> Self {
         Self {
             vel: MacVelocity::zeros(dims),
@@ -129,6 +131,7 @@ impl FluidState {
         };
         self.pressure_dt = dt;
     }
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         4 * (self.vel.c.iter().map(Vec::len).sum::<usize>() * 2 + self.pressure.len())
     }
@@ -153,6 +156,7 @@ impl FluidGeometry {
         let masks = FaceMasks::build(&flags, &bc);
         Self { flags, masks, bc }
     }
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.flags.solid.len() + self.masks.fixed.iter().map(Vec::len).sum::<usize>()
     }
@@ -161,12 +165,16 @@ impl FluidGeometry {
 /// Fluid scratch.
 #[derive(Debug)]
 pub struct FluidWorkspace {
+    /// Scratch face fields of the advection (lent to the viscosity).
     pub advect: advect::AdvectWorkspace,
+    /// Stencil tables of the viscosity solve.
     pub viscosity: viscosity::ViscosityWorkspace,
+    /// Scratch of the pressure solve.
     pub pressure: project::PressureWorkspace,
 }
 
 impl FluidWorkspace {
+    /// Scratch sized for `geom`.
     pub fn new(geom: &FluidGeometry) -> Self {
         Self {
             advect: advect::AdvectWorkspace::new(geom.flags.dims),
@@ -174,6 +182,7 @@ impl FluidWorkspace {
             pressure: project::PressureWorkspace::new(&geom.flags, &geom.masks, &geom.bc),
         }
     }
+    /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.advect.bytes() + self.viscosity.bytes() + self.pressure.bytes()
     }

@@ -64,7 +64,9 @@ pub fn face_points(dims: &GridDims, face: Face) -> (Vec<[f32; 3]>, [usize; 3]) {
 /// The prescribed velocity of one face at its boundary points, per component.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FaceValues {
+    /// The grid the values belong to.
     pub dims: GridDims,
+    /// The face they are on.
     pub face: Face,
     /// `c[comp][p + n1·q]` (m/s) at the points of [`face_points`].
     pub c: [Vec<f32>; 3],
@@ -108,8 +110,11 @@ impl FaceValues {
 /// `(s[i], t[j])`; both coordinate lists strictly increasing.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VelocityTable {
+    /// In-plane coordinates (m) along `a1`, increasing.
     pub s: Vec<f32>,
+    /// In-plane coordinates (m) along `a2`, increasing.
     pub t: Vec<f32>,
+    /// Velocity (m/s) at `(s[i], t[j])`, index `i + s.len()·j`.
     pub values: Vec<[f32; 3]>,
 }
 

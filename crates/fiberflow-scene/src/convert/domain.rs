@@ -132,7 +132,7 @@ fn profile(
     })
 }
 
-fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
+pub(crate) fn boundary(spec: &BoundarySpec, path: &[Seg]) -> Result<Boundary, Invalid> {
     Ok(match spec {
         BoundarySpec::NoSlip => Boundary::NoSlip,
         BoundarySpec::FreeSlip => Boundary::FreeSlip,

@@ -228,6 +228,7 @@ pub enum BoundarySpec {
 }
 
 impl BoundarySpec {
+    /// The `type` key of the spec.
     pub fn type_name(&self) -> &'static str {
         match self {
             BoundarySpec::NoSlip => "no_slip",
@@ -239,55 +240,6 @@ impl BoundarySpec {
             BoundarySpec::Velocity { .. } => "velocity",
         }
     }
-
-    /// The scene-format form of a core boundary (the inverse of the scene's conversion).
-    pub fn from_core(b: &fiberflow_core::grid::Boundary) -> Self {
-        use fiberflow_core::grid::{Boundary, InflowProfile};
-        // The shortest decimal that round-trips the f32 (0.1, not 0.10000000149).
-        let decimal = |x: f32| x.to_string().parse().unwrap_or(f64::from(x));
-        let profile_of = |p: &InflowProfile| match *p {
-            InflowProfile::Uniform => (ProfileKind::Uniform, None, None),
-            InflowProfile::Parabolic => (ProfileKind::Parabolic, None, None),
-            InflowProfile::Disk { center, radius } => {
-                (ProfileKind::Disk, Some(center.map(decimal)), Some(decimal(radius)))
-            }
-        };
-        match b {
-            Boundary::NoSlip => BoundarySpec::NoSlip,
-            Boundary::FreeSlip => BoundarySpec::FreeSlip,
-            Boundary::MovingWall { velocity } => BoundarySpec::MovingWall {
-                velocity: velocity.map(decimal),
-            },
-            Boundary::Inflow { speed, profile } => {
-                let (profile, center, radius) = profile_of(profile);
-                BoundarySpec::Inflow {
-                    speed: decimal(*speed),
-                    profile,
-                    center,
-                    radius,
-                }
-            }
-            Boundary::Outflow => BoundarySpec::Outflow,
-            Boundary::Periodic => BoundarySpec::Periodic,
-            Boundary::Velocity {
-                velocity,
-                profile,
-                table,
-                ..
-            } => {
-                let (profile, center, radius) = profile_of(profile);
-                BoundarySpec::Velocity {
-                    velocity: table.is_none().then(|| velocity.map(decimal)),
-                    table: table
-                        .as_ref()
-                        .map(|t| format!("<table of {} × {} points>", t.s.len(), t.t.len())),
-                    profile,
-                    center,
-                    radius,
-                }
-            }
-        }
-    }
 }
 
 /// Inflow profile shapes.
@@ -295,8 +247,11 @@ impl BoundarySpec {
 #[serde(rename_all = "snake_case")]
 pub enum ProfileKind {
     #[default]
+    /// The same speed over the whole face.
     Uniform,
+    /// Poiseuille-like: zero at the face's edges, peak at its centre.
     Parabolic,
+    /// Uniform inside a disk (`center`, `radius`), zero outside.
     Disk,
 }
 
@@ -355,6 +310,7 @@ pub enum PressureSolverKind {
 }
 
 impl PressureSolverKind {
+    /// The scene format's name of the solver.
     pub fn name(self) -> &'static str {
         match self {
             Self::Mgpcg => "mgpcg",
@@ -362,6 +318,7 @@ impl PressureSolverKind {
             Self::Relaxation => "relaxation",
         }
     }
+    /// The solver of a scene-format name.
     pub fn from_name(s: &str) -> Option<Self> {
         match s {
             "mgpcg" => Some(Self::Mgpcg),
@@ -369,6 +326,11 @@ impl PressureSolverKind {
             "relaxation" => Some(Self::Relaxation),
             _ => None,
         }
+    }
+    /// [`Self::from_name`], or the message that names the choices.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        Self::from_name(s)
+            .ok_or_else(|| format!("pressure_solver must be \"mgpcg\", \"pcg\" or \"relaxation\" (got {s:?})"))
     }
 }
 
