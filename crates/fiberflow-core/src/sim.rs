@@ -17,6 +17,7 @@
 //! [`SimParams`] are the inputs, [`SimState`] what a checkpoint holds, [`Workspace`] the stages'
 //! scratch (never saved); the geometry is derived from the parameters by [`Simulation`] alone.
 
+use crate::coupling::immersed_boundary::{ImmersedBoundaryStats, ImmersedBoundaryWorkspace};
 use crate::coupling::{CouplingParams, CouplingStats};
 use crate::error::{invalid, SimError, SimResult};
 use crate::fibers::contact::ContactWorkspace;
@@ -115,6 +116,9 @@ pub struct Diagnostics {
     pub contacts: usize,
     /// Largest fiber overlap (m) left by the contact stage in the last substep.
     pub max_penetration: f64,
+    /// The immersed-boundary forcing of the last substep (empty under the drag method).
+    #[serde(default)]
+    pub immersed_boundary: ImmersedBoundaryStats,
 }
 
 /// Scratch of every stage, rebuilt from the parameters and the geometry; never saved.
@@ -126,6 +130,8 @@ pub struct Workspace {
     pub fibers: FiberWorkspace,
     /// The contact stage's grid and projection scratch.
     pub contact: ContactWorkspace,
+    /// The immersed-boundary forcing's Lagrangian points and scratch.
+    pub immersed_boundary: ImmersedBoundaryWorkspace,
 }
 
 /// A simulation: parameters, state, derived geometry, scratch and timers.
@@ -158,6 +164,7 @@ impl Simulation {
             fluid: FluidWorkspace::new(&geometry),
             fibers: FiberWorkspace::default(),
             contact: ContactWorkspace::default(),
+            immersed_boundary: ImmersedBoundaryWorkspace::default(),
         };
         let mut state = SimState {
             time: 0.0,
@@ -295,6 +302,7 @@ impl Simulation {
             })
             .map_err(|e| e.at_step(step))?;
         timers.time("boundary", || fluid::boundary::enforce(&mut fl.vel, masks, bc));
+        immersed_boundary(p, fibers, fl, geom, ws, timers, diag, dt);
         diag.pressure = timers.time("pressure", || {
             let (vel, pr, wp, rho) = (&mut fl.vel, &mut fl.pressure, &mut ws.fluid.pressure, fp.density);
             let (solver, unknown) = (&fp.pressure, predictor.pressure_unknown());
@@ -325,6 +333,32 @@ impl Simulation {
         state.time += dt as f64;
         Ok(())
     }
+}
+
+/// The `immersed_boundary` stage, under its timer when the coupling method asks for it: the
+/// predicted velocity forced to no-slip at the fibers before the projection, the opposite impulse
+/// on the fibers' particles, the exchange added to the step's coupling figures.
+#[allow(clippy::too_many_arguments)]
+fn immersed_boundary(
+    p: &SimParams,
+    fibers: &FiberSet,
+    fl: &mut FluidState,
+    geom: &FluidGeometry,
+    ws: &mut Workspace,
+    timers: &mut StageTimes,
+    diag: &mut Diagnostics,
+    dt: f32,
+) {
+    if !crate::coupling::immersed_boundary::active(&p.coupling) {
+        return;
+    }
+    let stats = timers.time("immersed_boundary", || {
+        let (cp, rho, wib) = (&p.coupling, p.fluid.density, &mut ws.immersed_boundary);
+        let (masks, bc, imp) = (&geom.masks, &geom.bc, &mut ws.fibers.impulse);
+        crate::coupling::immersed_boundary::force(fibers, imp, &mut fl.vel, masks, bc, cp, rho, dt, wib)
+    });
+    diag.coupling.accumulate(&stats.exchanged);
+    diag.immersed_boundary = stats;
 }
 
 /// What the fiber stages see of the world: the domain, its periodic axes, the obstacles and the

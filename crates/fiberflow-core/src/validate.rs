@@ -353,6 +353,8 @@ impl SimParams {
             o.validate().map_err(|e| e.within(&format!("obstacles[{i}]")))?;
         }
         self.fibers.validate().map_err(|e| e.within("fibers"))?;
+        let ib = &self.coupling.immersed_boundary;
+        ib.validate().map_err(|e| e.within("coupling.immersed_boundary"))?;
         self.tracers.validate().map_err(|e| e.within("tracers"))?;
         // The region tracers reappear in must lie in the domain, or they would stay outside.
         if let TracerSource::Region { min, max } = &self.tracers.source {

@@ -33,7 +33,10 @@
 
 pub mod cylinder_drag;
 pub mod drag_laws;
+pub mod immersed_boundary;
 pub mod shared_relaxation;
+
+pub use immersed_boundary::{CouplingMethod, ImmersedBoundaryParams};
 
 use crate::fibers::{dot, norm, sub, FiberSet, FiberWorkspace};
 /// The per-material coupling choices, defined with the fiber material they belong to.
@@ -86,6 +89,12 @@ pub struct CouplingParams {
     /// per cell. Default false: each particle relaxes against its faces' fluid as if alone.
     #[serde(default)]
     pub shared_fluid_mass: bool,
+    /// Drag laws (default) or the no-slip immersed boundary ([`immersed_boundary`]).
+    #[serde(default)]
+    pub method: CouplingMethod,
+    /// The immersed-boundary forcing (used by that method only).
+    #[serde(default)]
+    pub immersed_boundary: ImmersedBoundaryParams,
 }
 
 /// What one coupling stage exchanged (N·s). `fibers + fluid + walls = 0` to round-off.
@@ -307,7 +316,7 @@ pub fn couple(
         ws.prepare(fibers);
     }
     let mut stats = CouplingStats::default();
-    if params.mode == CouplingMode::Off || fibers.pos.is_empty() {
+    if params.mode == CouplingMode::Off || params.method != CouplingMethod::Drag || fibers.pos.is_empty() {
         ws.impulse.iter_mut().for_each(|j| *j = [0.0; 3]);
         return stats;
     }

@@ -2,10 +2,10 @@
 //! the TOML spelling (`snake_case`), the JSON Schema and the docs; the core's carry the behaviour.
 
 use crate::format::{
-    Advection, CouplingModeKind, DragIntegrationKind, KernelKind, PressureSolverKind, SplittingKind, TracerIntegrator,
-    ViscosityTimeKind,
+    Advection, CouplingMethodKind, CouplingModeKind, DragIntegrationKind, KernelKind, PressureSolverKind,
+    SplittingKind, TracerIntegrator, ViscosityTimeKind,
 };
-use fiberflow_core::coupling::{CouplingMode, DragIntegration, Kernel};
+use fiberflow_core::coupling::{CouplingMethod, CouplingMode, DragIntegration, Kernel};
 use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
 use fiberflow_core::fluid::{AdvectionScheme, PressureSolver, Splitting};
 use fiberflow_core::tracers::TracerIntegrator as CoreTracerIntegrator;
@@ -66,6 +66,15 @@ impl From<CouplingModeKind> for CouplingMode {
             CouplingModeKind::TwoWay => CouplingMode::TwoWay,
             CouplingModeKind::OneWay => CouplingMode::OneWay,
             CouplingModeKind::Off => CouplingMode::Off,
+        }
+    }
+}
+
+impl From<CouplingMethodKind> for CouplingMethod {
+    fn from(k: CouplingMethodKind) -> Self {
+        match k {
+            CouplingMethodKind::Drag => CouplingMethod::Drag,
+            CouplingMethodKind::ImmersedBoundary => CouplingMethod::ImmersedBoundary,
         }
     }
 }

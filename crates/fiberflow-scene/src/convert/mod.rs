@@ -20,7 +20,7 @@ pub mod limits;
 
 use crate::format::{Integrator, Output, Scene, TracerSourceKind, Tracers};
 use crate::{Invalid, Seg};
-use fiberflow_core::coupling::CouplingParams;
+use fiberflow_core::coupling::{CouplingParams, ImmersedBoundaryParams};
 use fiberflow_core::fibers::contact::{ContactParams, ContactResponse};
 use fiberflow_core::fibers::{FiberIntegrator, FiberParams, FiberSet};
 use fiberflow_core::forcing_schedule::BodyOscillation;
@@ -126,6 +126,8 @@ pub fn scene_key(core_path: &str, s: &Scene) -> Vec<Seg> {
         "fluid.viscosity_solver.tolerance" => solver("viscosity_tolerance"),
         "fluid.viscosity_solver.max_iterations" => solver("viscosity_max_iterations"),
         "max_cfl" | "blowup_speed" | "blowup_factor" | "speed_scale" => solver(core_path),
+        "coupling.immersed_boundary.iterations" => key(&["coupling", "ib_iterations"]),
+        "coupling.immersed_boundary.spacing" => key(&["coupling", "ib_spacing"]),
         "fibers.integrator.substeps" => key(&["fiber_dynamics", "substeps"]),
         "tracers.source.min" => key(&["tracers", "region_min"]),
         "tracers.source.max" => key(&["tracers", "region_max"]),
@@ -223,6 +225,11 @@ fn params(s: &Scene, g: GridDims) -> Result<SimParams, Invalid> {
         mode: s.coupling.mode.into(),
         integration: s.coupling.integration.into(),
         shared_fluid_mass: s.coupling.shared_fluid_mass,
+        method: s.coupling.method.into(),
+        immersed_boundary: ImmersedBoundaryParams {
+            iterations: s.coupling.ib_iterations.clamp(0, 1000) as usize,
+            spacing: single(s.coupling.ib_spacing, key(&["coupling", "ib_spacing"]))?,
+        },
     };
     p.fibers = FiberParams {
         gravity: single3(fd.gravity, key(&["fiber_dynamics", "gravity"]))?,

@@ -449,8 +449,8 @@ pub enum DragIntegrationKind {
     ExponentialWithForces,
 }
 
-/// Fiber–fluid drag coupling.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+/// Fiber–fluid coupling: drag laws or the no-slip immersed boundary.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Coupling {
     /// "two_way" (default), "one_way" or "off".
@@ -467,6 +467,49 @@ pub struct Coupling {
     /// relaxation never overshoots however many particles share a cell. Default false.
     #[serde(default)]
     pub shared_fluid_mass: bool,
+    /// "drag" (default: the fibers' drag laws) or "immersed_boundary" (no-slip multi-direct
+    /// forcing; the drag keys are then unused).
+    #[serde(default)]
+    pub method: CouplingMethodKind,
+    /// Immersed-boundary forcing iterations per step (≥ 1). Default 3.
+    #[serde(default = "d_ib_iterations")]
+    pub ib_iterations: i64,
+    /// Spacing of the immersed-boundary points along a fiber, in cells, in (0, 2]. Default 1.
+    #[serde(default = "d_ib_spacing")]
+    pub ib_spacing: f64,
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Self {
+            mode: Default::default(),
+            kernel: Default::default(),
+            integration: Default::default(),
+            shared_fluid_mass: false,
+            method: Default::default(),
+            ib_iterations: d_ib_iterations(),
+            ib_spacing: d_ib_spacing(),
+        }
+    }
+}
+
+fn d_ib_iterations() -> i64 {
+    3
+}
+
+fn d_ib_spacing() -> f64 {
+    1.0
+}
+
+/// How fibers and fluid exchange momentum.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingMethodKind {
+    /// The drag laws of the fiber materials: the fluid may slip through a fiber.
+    #[default]
+    Drag,
+    /// No-slip immersed boundary: the fluid takes the fiber's velocity along it.
+    ImmersedBoundary,
 }
 
 /// Tracer integrators.
