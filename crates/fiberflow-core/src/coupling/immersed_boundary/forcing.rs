@@ -160,40 +160,53 @@ pub fn interpolate_all(vel: &MacVelocity, nodes: &[Peskin4Nodes]) -> Vec<[f32; 3
         .collect()
 }
 
+/// What one spreading put where (m/s summed over faces): per point and component the total
+/// (open and fixed faces), and per component the sums over open and over fixed faces.
+pub struct Spread {
+    pub per_point: Vec<[f64; 3]>,
+    pub open: [f64; 3],
+    pub fixed: [f64; 3],
+}
+
 /// Add `q_l·w` to every open face of each point's stencil, component by component in point
-/// order; per component, `(Σ put on open faces, Σ that fell on fixed faces)` in f64 (m/s summed
-/// over faces).
-pub fn spread_all(vel: &mut MacVelocity, masks: &FaceMasks, nodes: &[Peskin4Nodes], q: &[[f32; 3]]) -> [(f64, f64); 3] {
+/// order; every increment is summed in f64 exactly as it was computed.
+pub fn spread_all(vel: &mut MacVelocity, masks: &FaceMasks, nodes: &[Peskin4Nodes], q: &[[f32; 3]]) -> Spread {
     let dims = vel.dims;
-    let sums: Vec<(f64, f64)> = vel
+    let sums: Vec<(Vec<f64>, f64, f64)> = vel
         .c
         .par_iter_mut()
         .enumerate()
         .map(|(axis, field)| {
             let fixed = &masks.fixed[axis];
             let (mut free, mut walls) = (0.0f64, 0.0f64);
-            for (n, ql) in nodes.iter().zip(q) {
+            let mut per_point = vec![0.0f64; nodes.len()];
+            for ((n, ql), total) in nodes.iter().zip(q).zip(per_point.iter_mut()) {
                 let value = ql[axis];
                 if value == 0.0 {
                     continue;
                 }
-                let (mut f, mut w) = (0.0f32, 0.0f32);
+                let (mut f, mut w) = (0.0f64, 0.0f64);
                 n.for_each(&dims, axis, |i, wt| {
                     let add = value * wt;
                     if fixed[i] == 0 {
                         field[i] += add;
-                        f += add;
+                        f += add as f64;
                     } else {
-                        w += add;
+                        w += add as f64;
                     }
                 });
-                free += f as f64;
-                walls += w as f64;
+                (free, walls, *total) = (free + f, walls + w, f + w);
             }
-            (free, walls)
+            (per_point, free, walls)
         })
         .collect();
-    [sums[0], sums[1], sums[2]]
+    Spread {
+        per_point: (0..nodes.len())
+            .map(|l| [sums[0].0[l], sums[1].0[l], sums[2].0[l]])
+            .collect(),
+        open: [sums[0].1, sums[1].1, sums[2].1],
+        fixed: [sums[0].2, sums[1].2, sums[2].2],
+    }
 }
 
 #[cfg(test)]

@@ -32,12 +32,13 @@
 //!
 //! Lagrangian points are ~`spacing`·dx apart along each fiber, resampled from the particles
 //! ([`lagrangian`]), whatever their number. Momentum: the fluid receives `ρ dx³ Σ q w` on the open
-//! faces, the walls what fell on fixed faces, and the fiber exactly the opposite of the total,
-//! `−ρ dx³ Σ_l q_l` per point, handed to its two particles with the weights that interpolated its
-//! velocity; the impulse goes into [`crate::fibers::FiberWorkspace::impulse`], which the fiber
-//! integrator applies (pinned and driven particles pass it to their drive). The coupling is
-//! explicit (weak) for free fibers: stable when a fiber is heavier than the fluid its kernel
-//! moves, about ρ·dx² per unit length.
+//! faces, the walls what fell on fixed faces, and the fiber exactly the opposite of what each
+//! point spread (`−ρ dx³ Σ_faces q_l w_l`, the increments summed as applied), handed to its two
+//! particles with the weights that interpolated its velocity; the impulse goes into [`crate::fibers::FiberWorkspace::impulse`], which the fiber
+//! integrator applies (pinned and driven particles pass it to their drive). For free fibers the
+//! coupling is explicit (weak): it is stable only for fibers much heavier than the fluid their
+//! kernel moves, ρ·dx² per unit length (`tests/immersed_boundary_momentum.rs` throws fibers of
+//! 128 ρ·dx² per unit length); light free filaments need an implicit coupling, not built yet.
 
 pub mod forcing;
 pub mod lagrangian;
@@ -189,7 +190,8 @@ pub fn force(
     stats.max_slip_after = slip_of(&forcing::interpolate_all(vel, &nodes)).1;
     crate::fluid::boundary::enforce(vel, masks, bc);
     let cell_mass = (density * dims.dx * dims.dx * dims.dx) as f64;
-    let point_impulse: Vec<[f64; 3]> = q.iter().map(|t| t.map(|v| -cell_mass * v as f64)).collect();
+    // Each point's impulse is minus exactly what it spread (fluid and walls together).
+    let point_impulse: Vec<[f64; 3]> = sums.per_point.iter().map(|t| t.map(|v| -cell_mass * v)).collect();
     pts.add_to_particles(&point_impulse, impulse);
     stats.fiber_force = (0..fibers.fiber_count())
         .map(|f| {
@@ -204,8 +206,8 @@ pub fn force(
         .collect();
     for a in 0..3 {
         stats.exchanged.impulse_on_fibers[a] = point_impulse.iter().map(|j| j[a]).sum();
-        stats.exchanged.impulse_on_fluid[a] = cell_mass * sums[a].0;
-        stats.exchanged.impulse_on_walls[a] = cell_mass * sums[a].1;
+        stats.exchanged.impulse_on_fluid[a] = cell_mass * sums.open[a];
+        stats.exchanged.impulse_on_walls[a] = cell_mass * sums.fixed[a];
     }
     (stats.points, stats.iterations) = (pts.len(), ib.iterations);
     ws.last = q;
