@@ -7,8 +7,9 @@
 //! 3. `body_forces` — the splitting predictor's pass before the advection (half of the forcing and
 //!    of the last pressure impulse, [`fluid::splitting`]);
 //! 4. `advection` — the velocity advected by itself, the rest of the forcing fused into its rows;
-//! 5. `viscosity`, 6. `boundary`, 7. `pressure` — the rest of the fluid solve, then
-//!    `diagnostics`, one pass over the final velocity;
+//! 5. `viscosity`, 6. `boundary`, (`immersed_boundary` — under that coupling method, the
+//!    prediction forced to no-slip at the fibers), 7. `pressure` — the rest of the fluid solve,
+//!    then `diagnostics`, one pass over the final velocity;
 //! 8. `fiber_integrate` — fiber positions and velocities;
 //!    `contact` — when enabled, collisions and friction projected on the new positions;
 //! 9. `tracers` — massless markers through the new velocity.

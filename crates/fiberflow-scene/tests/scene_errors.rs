@@ -77,6 +77,14 @@ fn ranges_checked_by_the_core_are_reported_at_the_scene_key_and_line() {
             "s.toml:8:28: boundaries.x_min.speed: must be finite (got inf)",
         ),
         (
+            "[coupling]\nmethod = \"immersed_boundary\"\nib_iterations = 0\n",
+            "s.toml:9:1: coupling.ib_iterations: must be in 1..=100 (got 0)",
+        ),
+        (
+            "[coupling]\nib_spacing = 3.0\n",
+            "s.toml:8:1: coupling.ib_spacing: must be in (0, 2] cells (got 3)",
+        ),
+        (
             "[[obstacles]]\ntype = \"sphere\"\ncenter = [0.05, 0.05, 0.05]\nradius = -0.01\n",
             "s.toml:10:1: obstacles[0].radius: must be > 0 (got -0.01)",
         ),
@@ -195,4 +203,19 @@ fn errors_inside_a_drive_of_a_fiber_reach_the_drive_key() {
 fn a_missing_key_of_a_fiber_is_named_with_the_fiber() {
     let e = error_of(&KELP.replace("length = 0.04\n", ""));
     assert_eq!(e, "s.toml:7:1: fibers[0]: missing required key `length`");
+}
+
+#[test]
+fn the_coupling_method_key_selects_the_immersed_boundary() {
+    use fiberflow_core::coupling::CouplingMethod;
+    let (_, s) = load_toml(
+        &format!("{BOX}[coupling]\nmethod = \"immersed_boundary\"\nib_iterations = 7\nib_spacing = 0.75\n"),
+        "s.toml",
+    )
+    .unwrap();
+    let c = &s.params.coupling;
+    assert_eq!(c.method, CouplingMethod::ImmersedBoundary);
+    assert_eq!((c.immersed_boundary.iterations, c.immersed_boundary.spacing), (7, 0.75));
+    let (_, d) = load_toml(BOX, "s.toml").unwrap();
+    assert_eq!(d.params.coupling.method, CouplingMethod::Drag);
 }
