@@ -117,6 +117,10 @@ pub struct Diagnostics {
     pub contacts: usize,
     /// Largest fiber overlap (m) left by the contact stage in the last substep.
     pub max_penetration: f64,
+    /// Per fiber, the force (N) the fluid exerted on it in the last substep (drag or immersed
+    /// boundary: the coupling's impulses on its particles over dt).
+    #[serde(default)]
+    pub fiber_force: Vec<[f64; 3]>,
     /// The immersed-boundary forcing of the last substep (empty under the drag method).
     #[serde(default)]
     pub immersed_boundary: ImmersedBoundaryStats,
@@ -245,6 +249,7 @@ impl Simulation {
         }
         self.state.step += 1;
         self.diagnostics.substeps = substeps;
+        self.diagnostics.fiber_force = fiber_forces(&self.state.fibers, &self.workspace.fibers.impulse, h);
         self.diagnostics.fiber_momentum = self.state.fibers.momentum();
         Ok(())
     }
@@ -303,7 +308,7 @@ impl Simulation {
             })
             .map_err(|e| e.at_step(step))?;
         timers.time("boundary", || fluid::boundary::enforce(&mut fl.vel, masks, bc));
-        immersed_boundary(p, fibers, fl, geom, ws, timers, diag, dt);
+        immersed_boundary(p, fibers, fl, geom, ws, timers, diag);
         diag.pressure = timers.time("pressure", || {
             let (vel, pr, wp, rho) = (&mut fl.vel, &mut fl.pressure, &mut ws.fluid.pressure, fp.density);
             let (solver, unknown) = (&fp.pressure, predictor.pressure_unknown());
@@ -348,7 +353,6 @@ fn immersed_boundary(
     ws: &mut Workspace,
     timers: &mut StageTimes,
     diag: &mut Diagnostics,
-    dt: f32,
 ) {
     if !crate::coupling::immersed_boundary::active(&p.coupling) {
         return;
@@ -356,10 +360,29 @@ fn immersed_boundary(
     let stats = timers.time("immersed_boundary", || {
         let (cp, rho, wib) = (&p.coupling, p.fluid.density, &mut ws.immersed_boundary);
         let (masks, bc, imp) = (&geom.masks, &geom.bc, &mut ws.fibers.impulse);
-        crate::coupling::immersed_boundary::force(fibers, imp, &mut fl.vel, masks, bc, cp, rho, dt, wib)
+        crate::coupling::immersed_boundary::force(fibers, imp, &mut fl.vel, masks, bc, cp, rho, wib)
     });
     diag.coupling.accumulate(&stats.exchanged);
     diag.immersed_boundary = stats;
+}
+
+/// Per fiber, Σ impulse / dt (N) over its particles (nothing when the impulses are not sized to
+/// the particles, e.g. before the first step).
+fn fiber_forces(fibers: &FiberSet, impulse: &[[f32; 3]], dt: f32) -> Vec<[f64; 3]> {
+    if impulse.len() != fibers.pos.len() {
+        return Vec::new();
+    }
+    (0..fibers.fiber_count())
+        .map(|f| {
+            let mut s = [0.0f64; 3];
+            for j in &impulse[fibers.fiber_range(f)] {
+                for a in 0..3 {
+                    s[a] += j[a] as f64 / dt as f64;
+                }
+            }
+            s
+        })
+        .collect()
 }
 
 /// What the fiber stages see of the world: the domain, its periodic axes, the obstacles and the

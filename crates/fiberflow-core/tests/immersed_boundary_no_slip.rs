@@ -7,6 +7,7 @@
 //!   of the undisturbed stream over the same height);
 //! - the fluid behind the plate recirculates (u < 0 on the centre line in its wake), as behind a
 //!   flat plate normal to a stream at Re = 20 (Saha 2007 and the classic bluff-body wakes);
+//! - the force on the plate (`Diagnostics::fiber_force`) is the exchanged impulse over dt;
 //! - the run is bitwise the same with 1 and 3 threads.
 
 use fiberflow_core::coupling::{interpolate, CouplingMethod, Kernel};
@@ -98,6 +99,14 @@ fn fixed_plate_stops_the_stream_and_leaves_a_recirculating_wake() {
         ib.max_slip_after,
         through / blocked
     );
+    // The force on the plate, per fiber in the diagnostics: downstream, and the exchanged impulse
+    // over dt (its drag coefficient 2F/(ρU²ℓ·Lz) printed: the channel blocks 37% of the stream).
+    let fx: f64 = sim.diagnostics.fiber_force.iter().map(|f| f[0]).sum();
+    let j = sim.diagnostics.coupling.impulse_on_fibers[0];
+    let (height, span) = ((PLATE.2 - PLATE.1) as f64 / N as f64, 4.0 / N as f64);
+    let cd = 2.0 * fx / (SPEED as f64).powi(2) / (height * span);
+    println!("drag coefficient of the plate {cd:.3}");
+    assert!((fx * dt() as f64 - j).abs() < 1e-6 * j.abs() && fx > 0.0, "{fx} vs {j}");
     assert_eq!(ib.points, 4 * (PLATE.2 - PLATE.1 + 1));
     assert!(ib.max_slip_after < 0.01 * SPEED as f64, "slip {:e}", ib.max_slip_after);
     assert!(

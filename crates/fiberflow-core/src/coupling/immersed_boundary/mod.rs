@@ -109,8 +109,6 @@ pub struct ImmersedBoundaryStats {
     pub max_slip_after: f64,
     /// The impulses exchanged (N·s): fibers, fluid's open faces, fixed faces.
     pub exchanged: CouplingStats,
-    /// Per fiber, the force (N) the fluid exerted on it over the stage (impulse / dt).
-    pub fiber_force: Vec<[f64; 3]>,
 }
 
 /// Scratch of the forcing, sized on first use (nothing is allocated under the drag method).
@@ -141,7 +139,7 @@ pub fn active(params: &CouplingParams) -> bool {
 /// The `immersed_boundary` stage: force the predicted velocity `vel` to the fibers' velocity at
 /// their Lagrangian points (before the projection), add the opposite impulse to the fibers'
 /// particles in `impulse` (N·s, indexed like the particles), and restore the periodic copies.
-/// `density` ρ (kg/m³); `dt` (s) only converts impulses to forces in the stats. Does nothing
+/// `density` ρ (kg/m³). Does nothing
 /// (and returns empty stats) unless [`active`].
 #[allow(clippy::too_many_arguments)]
 pub fn force(
@@ -152,7 +150,6 @@ pub fn force(
     bc: &DomainBoundaries,
     params: &CouplingParams,
     density: f32,
-    dt: f32,
     ws: &mut ImmersedBoundaryWorkspace,
 ) -> ImmersedBoundaryStats {
     let mut stats = ImmersedBoundaryStats::default();
@@ -193,17 +190,6 @@ pub fn force(
     // Each point's impulse is minus exactly what it spread (fluid and walls together).
     let point_impulse: Vec<[f64; 3]> = sums.per_point.iter().map(|t| t.map(|v| -cell_mass * v)).collect();
     pts.add_to_particles(&point_impulse, impulse);
-    stats.fiber_force = (0..fibers.fiber_count())
-        .map(|f| {
-            let mut s = [0.0f64; 3];
-            for j in &point_impulse[pts.offsets[f]..pts.offsets[f + 1]] {
-                for a in 0..3 {
-                    s[a] += j[a] / dt as f64;
-                }
-            }
-            s
-        })
-        .collect();
     for a in 0..3 {
         stats.exchanged.impulse_on_fibers[a] = point_impulse.iter().map(|j| j[a]).sum();
         stats.exchanged.impulse_on_fluid[a] = cell_mass * sums.open[a];
