@@ -85,6 +85,11 @@ pub struct SimState {
     pub fluid: FluidState,
     pub fibers: FiberSet,
     pub tracers: TracerSet,
+    /// The immersed-boundary forcing's last corrections (m/s per Lagrangian point, empty under
+    /// the drag method): the next step's starting guess, kept so that a resumed run continues
+    /// bitwise.
+    #[serde(default)]
+    pub immersed_boundary: Vec<[f32; 3]>,
 }
 
 /// Figures of the last step.
@@ -177,6 +182,7 @@ impl Simulation {
             fluid: FluidState::new(params.grid),
             fibers: FiberSet::default(),
             tracers: TracerSet::default(),
+            immersed_boundary: Vec::new(),
         };
         fluid::boundary::enforce(&mut state.fluid.vel, &geometry.masks, &geometry.bc);
         Ok(Self {
@@ -308,7 +314,7 @@ impl Simulation {
             })
             .map_err(|e| e.at_step(step))?;
         timers.time("boundary", || fluid::boundary::enforce(&mut fl.vel, masks, bc));
-        immersed_boundary(p, fibers, fl, geom, ws, timers, diag);
+        immersed_boundary(p, fibers, fl, &mut state.immersed_boundary, geom, ws, timers, diag);
         diag.pressure = timers.time("pressure", || {
             let (vel, pr, wp, rho) = (&mut fl.vel, &mut fl.pressure, &mut ws.fluid.pressure, fp.density);
             let (solver, unknown) = (&fp.pressure, predictor.pressure_unknown());
@@ -349,6 +355,7 @@ fn immersed_boundary(
     p: &SimParams,
     fibers: &FiberSet,
     fl: &mut FluidState,
+    last: &mut Vec<[f32; 3]>,
     geom: &FluidGeometry,
     ws: &mut Workspace,
     timers: &mut StageTimes,
@@ -360,7 +367,7 @@ fn immersed_boundary(
     let stats = timers.time("immersed_boundary", || {
         let (cp, rho, wib) = (&p.coupling, p.fluid.density, &mut ws.immersed_boundary);
         let (masks, bc, imp) = (&geom.masks, &geom.bc, &mut ws.fibers.impulse);
-        crate::coupling::immersed_boundary::force(fibers, imp, &mut fl.vel, masks, bc, cp, rho, wib)
+        crate::coupling::immersed_boundary::force(fibers, imp, &mut fl.vel, last, masks, bc, cp, rho, wib)
     });
     diag.coupling.accumulate(&stats.exchanged);
     diag.immersed_boundary = stats;

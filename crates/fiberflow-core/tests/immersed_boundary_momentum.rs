@@ -76,7 +76,17 @@ fn one_forcing_gives_the_fibers_exactly_the_opposite_of_the_fluid_and_walls() {
         let before = vel.clone();
         let mut impulse = vec![[0.0f32; 3]; fibers.pos.len()];
         let mut ws = ImmersedBoundaryWorkspace::default();
-        let st = force(&fibers, &mut impulse, &mut vel, &masks, &bc, &ib(), rho, &mut ws);
+        let st = force(
+            &fibers,
+            &mut impulse,
+            &mut vel,
+            &mut Vec::new(),
+            &masks,
+            &bc,
+            &ib(),
+            rho,
+            &mut ws,
+        );
         let ex = st.exchanged;
         let cell_mass = (rho * dims.dx.powi(3)) as f64;
         let mut on_particles = [0.0f64; 3];

@@ -8,7 +8,7 @@
 //! - the fluid behind the plate recirculates (u < 0 on the centre line in its wake), as behind a
 //!   flat plate normal to a stream at Re = 20 (Saha 2007 and the classic bluff-body wakes);
 //! - the force on the plate (`Diagnostics::fiber_force`) is the exchanged impulse over dt;
-//! - the run is bitwise the same with 1 and 3 threads.
+//! - the run is bitwise the same with 1 and 3 threads, and resumed from a checkpoint.
 
 use fiberflow_core::coupling::{interpolate, CouplingMethod, Kernel};
 use fiberflow_core::fibers::FiberMaterial;
@@ -142,4 +142,28 @@ fn plate_in_a_stream_is_bitwise_identical_with_one_and_three_threads() {
     );
     assert!(one.fluid.pressure == three.fluid.pressure, "pressure differs");
     assert!(c1 == c3, "exchanged impulses differ");
+}
+
+#[test]
+fn plate_in_a_stream_resumed_from_a_checkpoint_continues_bitwise() {
+    use fiberflow_core::checkpoint::Checkpoint;
+    let mut whole = plate_in_a_stream();
+    let mut resumed = plate_in_a_stream();
+    for _ in 0..8 {
+        whole.step(dt()).unwrap();
+        resumed.step(dt()).unwrap();
+    }
+    let bytes = Checkpoint::bytes_of(&resumed, "", "plate", dt() as f64);
+    let cp = Checkpoint::from_bytes(&bytes).unwrap();
+    let mut fresh = plate_in_a_stream();
+    fresh.restore(cp.params, cp.state).unwrap();
+    for _ in 0..4 {
+        whole.step(dt()).unwrap();
+        fresh.step(dt()).unwrap();
+    }
+    assert!(
+        !whole.state.immersed_boundary.is_empty(),
+        "the forcing keeps its last corrections"
+    );
+    assert!(whole.state == fresh.state, "the resumed run differs");
 }

@@ -22,8 +22,8 @@
 //! Lagrangian volume chosen point by point, and the later steps converge on the ill-conditioned
 //! modes at a fiber's ends and a plate's edges, where Richardson steps barely move (measured on a
 //! plate across a stream: 10 Richardson steps leave 3% of the stream speed there). Each solve
-//! starts from the last step's corrections when the points are the same (kept in the workspace;
-//! a run restarted from a checkpoint starts cold), so a steady or slowly changing boundary is
+//! starts from the last step's corrections when the points are the same (kept in the state, so
+//! a resumed run continues bitwise), so a steady or slowly changing boundary is
 //! solved to round-off over a few steps with [`ImmersedBoundaryParams::iterations`] per step.
 //! Direct forcing has no stiffness constant and no time-step limit of its own (the feedback
 //! forcing of Huang, Shin & Sung 2007 needs gains tuned to the flow and a smaller dt), and since
@@ -118,16 +118,12 @@ pub struct ImmersedBoundaryWorkspace {
     pub points: LagrangianPoints,
     /// Per component, a face field kept at zero between uses (the gains' scratch).
     load: [Vec<f32>; 3],
-    /// The last (sub)step's corrections (m/s per point): the next solve's starting guess.
-    last: Vec<[f32; 3]>,
 }
 
 impl ImmersedBoundaryWorkspace {
     /// Bytes of heap memory held.
     pub fn bytes(&self) -> usize {
-        4 * self.load.iter().map(Vec::capacity).sum::<usize>()
-            + 40 * self.points.pos.capacity()
-            + 12 * self.last.capacity()
+        4 * self.load.iter().map(Vec::capacity).sum::<usize>() + 40 * self.points.pos.capacity()
     }
 }
 
@@ -139,6 +135,8 @@ pub fn active(params: &CouplingParams) -> bool {
 /// The `immersed_boundary` stage: force the predicted velocity `vel` to the fibers' velocity at
 /// their Lagrangian points (before the projection), add the opposite impulse to the fibers'
 /// particles in `impulse` (N·s, indexed like the particles), and restore the periodic copies.
+/// `last` holds the previous solve's corrections (its start when the point count is the same)
+/// and receives this one's.
 /// `density` ρ (kg/m³). Does nothing
 /// (and returns empty stats) unless [`active`].
 #[allow(clippy::too_many_arguments)]
@@ -146,6 +144,7 @@ pub fn force(
     fibers: &FiberSet,
     impulse: &mut [[f32; 3]],
     vel: &mut MacVelocity,
+    last: &mut Vec<[f32; 3]>,
     masks: &FaceMasks,
     bc: &DomainBoundaries,
     params: &CouplingParams,
@@ -181,7 +180,7 @@ pub fn force(
     };
     let (slip, first) = slip_of(&forcing::interpolate_all(vel, &nodes));
     stats.max_slip_before = first;
-    let start = (ws.last.len() == pts.len()).then_some(&ws.last[..]);
+    let start = (last.len() == pts.len()).then_some(&last[..]);
     let q = forcing::corrections(&nodes, &dims, masks, &gain, &slip, start, ib.iterations, &mut ws.load);
     let sums = forcing::spread_all(vel, masks, &nodes, &q);
     stats.max_slip_after = slip_of(&forcing::interpolate_all(vel, &nodes)).1;
@@ -196,6 +195,6 @@ pub fn force(
         stats.exchanged.impulse_on_walls[a] = cell_mass * sums.fixed[a];
     }
     (stats.points, stats.iterations) = (pts.len(), ib.iterations);
-    ws.last = q;
+    *last = q;
     stats
 }
