@@ -3,7 +3,8 @@
 //! pinned circle of fibers across it (one per z layer, each an open fiber whose ends meet within
 //! a cell). Prints the forcing's cost per Lagrangian point and per conjugate-gradient iteration
 //! (the stage at 11 iterations against 1), and the median step with the circle against the same
-//! channel without it.
+//! channel without it, with both pressure stages (the bare channel's uniform stream needs no
+//! pressure iterations, so the difference is mostly the wake's pressure solve, not the forcing).
 //!
 //! Run: `cargo bench -p fiberflow-core --bench immersed_boundary`.
 use fiberflow_core::coupling::CouplingMethod;
@@ -75,9 +76,10 @@ fn median_step_ms(sim: &mut Simulation, stage: &str, steps: usize) -> (f64, f64)
 
 fn main() {
     let steps = 30;
-    let (bare, _) = median_step_ms(&mut channel(false, 3), "immersed_boundary", steps);
+    let (bare, bare_pressure) = median_step_ms(&mut channel(false, 3), "pressure", steps);
     let mut with = channel(true, 3);
     let (full, forcing) = median_step_ms(&mut with, "immersed_boundary", steps);
+    let (_, pressure) = median_step_ms(&mut with, "pressure", steps);
     let points = with.diagnostics.immersed_boundary.points;
     let (_, one) = median_step_ms(&mut channel(true, 1), "immersed_boundary", steps);
     let (_, eleven) = median_step_ms(&mut channel(true, 11), "immersed_boundary", steps);
@@ -88,7 +90,7 @@ fn main() {
         (eleven - one) * 1e3 / 10.0 / points as f64
     );
     println!(
-        "step: {full:.2} ms with the circle, {bare:.2} ms without (+{:.1}%)",
+        "step: {full:.2} ms with the circle, {bare:.2} ms without (+{:.1}%); of which pressure {pressure:.2} and {bare_pressure:.2} ms (a uniform stream has nothing to project)",
         100.0 * (full / bare - 1.0)
     );
 }
