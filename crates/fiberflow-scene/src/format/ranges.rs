@@ -77,6 +77,12 @@ pub(crate) const RANGES: &[Range] = &[
         "substeps",
         || json!({"minimum": 1, "maximum": fiberflow_core::validate::MAX_FIBER_SUBSTEPS}),
     ),
+    r("Coupling", "ib_iterations", || json!({"minimum": 1, "maximum": 100})),
+    r(
+        "Coupling",
+        "ib_spacing",
+        || json!({"exclusiveMinimum": 0, "maximum": 2}),
+    ),
     r("Contact", "friction", non_negative),
     r("Contact", "obstacle_friction", || json!({"items": non_negative()})),
     r("Contact", "thickness", non_negative),
