@@ -7,8 +7,9 @@
 //! 3. `body_forces` — the splitting predictor's pass before the advection (half of the forcing and
 //!    of the last pressure impulse, [`fluid::splitting`]);
 //! 4. `advection` — the velocity advected by itself, the rest of the forcing fused into its rows;
-//! 5. `viscosity`, 6. `boundary`, 7. `pressure` — the rest of the fluid solve, then
-//!    `diagnostics`, one pass over the final velocity;
+//! 5. `viscosity`, 6. `boundary`, (`immersed_boundary` — under that coupling method, the
+//!    prediction forced to no-slip at the fibers), 7. `pressure` — the rest of the fluid solve,
+//!    then `diagnostics`, one pass over the final velocity;
 //! 8. `fiber_integrate` — fiber positions and velocities;
 //!    `contact` — when enabled, collisions and friction projected on the new positions;
 //! 9. `tracers` — massless markers through the new velocity.
@@ -17,6 +18,7 @@
 //! [`SimParams`] are the inputs, [`SimState`] what a checkpoint holds, [`Workspace`] the stages'
 //! scratch (never saved); the geometry is derived from the parameters by [`Simulation`] alone.
 
+use crate::coupling::immersed_boundary::{ImmersedBoundaryStats, ImmersedBoundaryWorkspace};
 use crate::coupling::{CouplingParams, CouplingStats};
 use crate::error::{invalid, SimError, SimResult};
 use crate::fibers::contact::ContactWorkspace;
@@ -92,6 +94,11 @@ pub struct SimState {
     pub fibers: FiberSet,
     /// The tracer markers.
     pub tracers: TracerSet,
+    /// The immersed-boundary forcing's last corrections (m/s per Lagrangian point, empty under
+    /// the drag method): the next step's starting guess, kept so that a resumed run continues
+    /// bitwise.
+    #[serde(default)]
+    pub immersed_boundary: Vec<[f32; 3]>,
 }
 
 /// Figures of the last step.
@@ -125,6 +132,13 @@ pub struct Diagnostics {
     pub contacts: usize,
     /// Largest fiber overlap (m) left by the contact stage in the last substep.
     pub max_penetration: f64,
+    /// Per fiber, the force (N) the fluid exerted on it in the last substep (drag or immersed
+    /// boundary: the coupling's impulses on its particles over dt).
+    #[serde(default)]
+    pub fiber_force: Vec<[f64; 3]>,
+    /// The immersed-boundary forcing of the last substep (empty under the drag method).
+    #[serde(default)]
+    pub immersed_boundary: ImmersedBoundaryStats,
 }
 
 /// Scratch of every stage, rebuilt from the parameters and the geometry; never saved.
@@ -136,6 +150,8 @@ pub struct Workspace {
     pub fibers: FiberWorkspace,
     /// The contact stage's grid and projection scratch.
     pub contact: ContactWorkspace,
+    /// The immersed-boundary forcing's Lagrangian points and scratch.
+    pub immersed_boundary: ImmersedBoundaryWorkspace,
 }
 
 /// A simulation: parameters, state, derived geometry, scratch and timers.
@@ -175,6 +191,7 @@ impl Simulation {
             fluid: FluidWorkspace::new(&geometry),
             fibers: FiberWorkspace::default(),
             contact: ContactWorkspace::default(),
+            immersed_boundary: ImmersedBoundaryWorkspace::default(),
         };
         let mut state = SimState {
             time: 0.0,
@@ -182,6 +199,7 @@ impl Simulation {
             fluid: FluidState::new(params.grid),
             fibers: FiberSet::default(),
             tracers: TracerSet::default(),
+            immersed_boundary: Vec::new(),
         };
         fluid::boundary::enforce(&mut state.fluid.vel, &geometry.masks, &geometry.bc);
         Ok(Self {
@@ -256,6 +274,7 @@ impl Simulation {
         }
         self.state.step += 1;
         self.diagnostics.substeps = substeps;
+        self.diagnostics.fiber_force = fiber_forces(&self.state.fibers, &self.workspace.fibers.impulse, h);
         let rho = self.params.fluid.density;
         self.diagnostics.fiber_momentum = crate::fibers::added_mass::momentum_with_added_mass(&self.state.fibers, rho);
         Ok(())
@@ -298,6 +317,7 @@ impl Simulation {
             .time("viscosity", || viscosity_stage(fl, geom, fp, dt, &mut ws.fluid))
             .map_err(|e| e.at_step(step))?;
         timers.time("boundary", || fluid::boundary::enforce(&mut fl.vel, masks, bc));
+        immersed_boundary(p, fibers, fl, &mut state.immersed_boundary, geom, ws, timers, diag);
         diag.pressure = timers.time("pressure", || {
             let (vel, pr, wp, rho) = (&mut fl.vel, &mut fl.pressure, &mut ws.fluid.pressure, fp.density);
             let (solver, unknown) = (&fp.pressure, predictor.pressure_unknown());
@@ -355,6 +375,51 @@ fn viscosity_stage(
         wv,
         keep,
     )
+}
+
+/// The `immersed_boundary` stage, under its timer when the coupling method asks for it: the
+/// predicted velocity forced to no-slip at the fibers before the projection, the opposite impulse
+/// on the fibers' particles, the exchange added to the step's coupling figures.
+#[allow(clippy::too_many_arguments)]
+fn immersed_boundary(
+    p: &SimParams,
+    fibers: &FiberSet,
+    fl: &mut FluidState,
+    last: &mut Vec<[f32; 3]>,
+    geom: &FluidGeometry,
+    ws: &mut Workspace,
+    timers: &mut StageTimes,
+    diag: &mut Diagnostics,
+) {
+    if !crate::coupling::immersed_boundary::active(&p.coupling) {
+        return;
+    }
+    let stats = timers.time("immersed_boundary", || {
+        let (cp, rho, wib) = (&p.coupling, p.fluid.density, &mut ws.immersed_boundary);
+        let (masks, bc, imp) = (&geom.masks, &geom.bc, &mut ws.fibers.impulse);
+        crate::coupling::immersed_boundary::force(fibers, imp, &mut fl.vel, last, masks, bc, cp, rho, wib)
+    });
+    diag.coupling.accumulate(&stats.exchanged);
+    diag.immersed_boundary = stats;
+}
+
+/// Per fiber, Σ impulse / dt (N) over its particles (nothing when the impulses are not sized to
+/// the particles, e.g. before the first step).
+fn fiber_forces(fibers: &FiberSet, impulse: &[[f32; 3]], dt: f32) -> Vec<[f64; 3]> {
+    if impulse.len() != fibers.pos.len() {
+        return Vec::new();
+    }
+    (0..fibers.fiber_count())
+        .map(|f| {
+            let mut s = [0.0f64; 3];
+            for j in &impulse[fibers.fiber_range(f)] {
+                for a in 0..3 {
+                    s[a] += j[a] as f64 / dt as f64;
+                }
+            }
+            s
+        })
+        .collect()
 }
 
 /// What the fiber stages see of the world: the domain, its periodic axes, the obstacles and the

@@ -39,7 +39,10 @@ pub mod cylinder_drag;
 pub mod drag_laws;
 mod relaxation;
 pub mod self_induced;
+pub mod immersed_boundary;
 pub mod shared_relaxation;
+
+pub use immersed_boundary::{CouplingMethod, ImmersedBoundaryParams};
 
 use crate::fibers::{dot, norm, sub, FiberSet, FiberWorkspace};
 /// The per-material coupling choices, defined with the fiber material they belong to.
@@ -97,6 +100,12 @@ pub struct CouplingParams {
     /// Default true.
     #[serde(default = "default_true")]
     pub undisturbed_velocity: bool,
+    /// Drag laws (default) or the no-slip immersed boundary ([`immersed_boundary`]).
+    #[serde(default)]
+    pub method: CouplingMethod,
+    /// The immersed-boundary forcing (used by that method only).
+    #[serde(default)]
+    pub immersed_boundary: ImmersedBoundaryParams,
 }
 
 fn default_true() -> bool {
@@ -110,6 +119,8 @@ impl Default for CouplingParams {
             integration: DragIntegration::default(),
             shared_fluid_mass: false,
             undisturbed_velocity: true,
+            method: CouplingMethod::default(),
+            immersed_boundary: ImmersedBoundaryParams::default(),
         }
     }
 }
@@ -351,7 +362,7 @@ pub fn couple(
         ws.prepare(fibers);
     }
     let mut stats = CouplingStats::default();
-    if params.mode == CouplingMode::Off || fibers.pos.is_empty() {
+    if params.mode == CouplingMode::Off || params.method != CouplingMethod::Drag || fibers.pos.is_empty() {
         ws.impulse.iter_mut().for_each(|j| *j = [0.0; 3]);
         return stats;
     }
