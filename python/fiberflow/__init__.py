@@ -27,6 +27,7 @@ from ._core import (
 )
 
 __all__ = [
+    "Fiber",
     "Fibers",
     "Fluid",
     "SceneError",
@@ -91,4 +92,5 @@ def load(name_or_path: str | os.PathLike[str], threads: int | None = None) -> Si
     return Simulation.from_toml(read_scene_text(path), str(path), threads=threads)
 
 
+from ._views import Fiber  # noqa: E402  (adds the analysis views to Fluid and Fibers)
 from .study import sweep  # noqa: E402  (needs the names above)

@@ -1,11 +1,13 @@
 """Type stubs of the Rust extension ``fiberflow._core`` (see docs/python.md)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from os import PathLike
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from ._views import Fiber
 
 __version__: str
 
@@ -39,8 +41,17 @@ class Fluid:
     @property
     def kinetic_energy(self) -> float:
         """½ρ∫|u|² (J) of the current field."""
+    def cell_field(self, name: str) -> _F32:
+        """``"velocity"`` (m/s), ``"vorticity"`` (1/s), ``"divergence"`` (1/s) or ``"q_criterion"``
+        (1/s²) per cell, shape (nx, ny, nz, c); ValueError for another name."""
     def cell_velocity(self) -> _F32:
         """Face velocities averaged to cell centres (m/s), shape (nx, ny, nz, 3)."""
+    def vorticity(self) -> _F32:
+        """ω = ∇×u (1/s) at cell centres, shape (nx, ny, nz, 3)."""
+    def divergence(self) -> _F32:
+        """∇·u (1/s) per cell, shape (nx, ny, nz)."""
+    def q_criterion(self) -> _F32:
+        """Q = ½(‖Ω‖² − ‖S‖²) (1/s²) per cell, shape (nx, ny, nz)."""
     def velocity_at(self, points: _ArrayLike) -> _F32:
         """Trilinearly interpolated velocity (m/s) at ``points`` (n, 3) m; returns (n, 3).
         Raises ValueError for a non-finite point."""
@@ -88,6 +99,10 @@ class Fibers:
     @property
     def constrained(self) -> npt.NDArray[np.int64]:
         """Global indices of pinned or driven particles."""
+    def __len__(self) -> int: ...
+    def __getitem__(self, i: int) -> Fiber:
+        """Fiber ``i`` (negative counts from the end); IndexError out of range."""
+    def __iter__(self) -> Iterator[Fiber]: ...
 
 class Tracers:
     """Massless markers."""
@@ -131,6 +146,12 @@ class Simulation:
         ``every`` steps; returns the steps taken."""
     def reset(self) -> None:
         """Back to the scene's initial state (parameters changed since are kept)."""
+    def add_fibers(self, spec: Mapping[str, Any]) -> int:
+        """Add the fibers of one ``[[fibers]]`` table (a dict) between steps; returns the fiber
+        count. SceneError names a bad key inside the table."""
+    def _add_fibers(self, spec: str) -> int: ...
+    def remove_fiber(self, i: int) -> None:
+        """Remove fiber ``i`` (particles, pins, drives); later fibers move down by one."""
     def checkpoint(self) -> bytes:
         """The full state, checksummed; ``restore`` + stepping gives bitwise-identical results."""
     def restore(self, data: bytes, source: str | None = None) -> None:

@@ -26,6 +26,7 @@ pub mod checkpoint;
 pub mod controls;
 pub mod coupling;
 pub mod error;
+pub mod fiber_edits;
 pub mod fiber_state;
 pub mod fibers;
 pub mod fluid;
@@ -38,6 +39,7 @@ pub mod sim;
 pub mod timing;
 pub mod tracers;
 pub mod validate;
+pub mod velocity_gradient;
 
 pub use checkpoint::{Checkpoint, CheckpointError};
 pub use error::{SimError, SimResult};

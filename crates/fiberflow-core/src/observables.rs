@@ -113,6 +113,28 @@ impl FiberSet {
     }
 }
 
+impl Simulation {
+    /// A cell-centred field of the current velocity: `"velocity"` (m/s, 3 values per cell, as
+    /// [`Self::cell_velocity`]) or a flow invariant ([`crate::velocity_gradient`]): `"vorticity"` (1/s, 3 values per cell), `"divergence"` (1/s) or `"q_criterion"` (1/s²),
+    /// flattened per cell in cell order `i + nx·(j + ny·k)`, with the values per cell.
+    pub fn cell_field(&self, name: &str) -> SimResult<(Vec<f32>, usize)> {
+        use crate::velocity_gradient as vg;
+        let g = vg::velocity_gradient(&self.state.fluid.vel, self.geometry.bc.periodic_axes());
+        match name {
+            "velocity" => {
+                let [u, v, w] = self.cell_velocity();
+                Ok(((0..u.len()).flat_map(|c| [u[c], v[c], w[c]]).collect(), 3))
+            }
+            "vorticity" => Ok((vg::vorticity(&g).into_iter().flatten().collect(), 3)),
+            "divergence" => Ok((vg::divergence(&g), 1)),
+            "q_criterion" => Ok((vg::q_criterion(&g), 1)),
+            _ => invalid(format!(
+                "unknown cell field {name:?} (vorticity, divergence, q_criterion)"
+            )),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -193,6 +193,13 @@ impl Simulation {
         self.lock()?.reset();
         Ok(())
     }
+    fn _add_fibers(&self, spec: &str) -> PyResult<usize> {
+        fiberflow_scene::added_fibers::add_to(&mut *self.lock()?, spec).map_err(scene_err)
+    }
+    /// Remove fiber `i` with its particles, pins and drives; later fibers move down by one.
+    fn remove_fiber(&self, i: usize) -> PyResult<()> {
+        self.lock()?.sim.remove_fiber(i).map_err(sim_err)
+    }
 
     /// The full state as checksummed bytes: restoring them and stepping gives bitwise the same
     /// results as stepping on.

@@ -78,11 +78,11 @@ properties! { Fluid, |this, s, py| this.0.get().lock();
 
 #[pymethods]
 impl Fluid {
-    /// Face velocities averaged to cell centres (m/s), float32 `(nx, ny, nz, 3)`.
-    fn cell_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    /// `velocity` (m/s), `vorticity`, `divergence` (1/s) or `q_criterion` (1/s²), float32 (nx, ny, nz, c).
+    fn cell_field<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
         let s = self.0.get().lock()?;
-        let (d, c) = (s.sim.params.grid, s.sim.cell_velocity());
-        let a = Array4::from_shape_fn((d.n[0], d.n[1], d.n[2], 3), |(i, j, k, a)| c[a][d.cell(i, j, k)]);
+        let (d, (v, c)) = (s.sim.params.grid, s.sim.cell_field(name).map_err(sim_err)?);
+        let a = Array4::from_shape_fn((d.n[0], d.n[1], d.n[2], c), |(i, j, k, a)| v[d.cell(i, j, k) * c + a]);
         Ok(a.into_pyarray(py).into_any())
     }
     /// Velocity (m/s) interpolated trilinearly at `points` (n, 3) m; float32 (n, 3).

@@ -6,6 +6,7 @@
 //! ([`convert::build`]), which refuses a scene too large for memory before allocating it. Every error is one line naming the source, the line and column, and the key:
 //! `scenes/x.toml:12:1: fluid.viscosity: must be ≥ 0 (got -1)`.
 
+pub mod added_fibers;
 pub mod convert;
 pub mod format;
 pub mod layout;

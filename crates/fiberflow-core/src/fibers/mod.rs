@@ -51,6 +51,7 @@
 pub mod added_mass;
 pub mod banded;
 pub mod contact;
+pub mod edit;
 pub mod elastic;
 pub mod forces;
 pub mod generators;
