@@ -27,6 +27,7 @@ pub mod checkpoint;
 pub mod controls;
 pub mod coupling;
 pub mod error;
+pub mod fiber_edits;
 pub mod fiber_state;
 pub mod fibers;
 pub mod fluid;
@@ -39,6 +40,7 @@ pub mod sim;
 pub mod timing;
 pub mod tracers;
 pub mod validate;
+pub mod velocity_gradient;
 
 pub use checkpoint::{Checkpoint, CheckpointError};
 pub use error::{SimError, SimResult};

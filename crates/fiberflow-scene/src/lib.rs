@@ -7,6 +7,7 @@
 //! `scenes/x.toml:12:1: fluid.viscosity: must be ≥ 0 (got -1)`.
 #![warn(missing_docs)]
 
+pub mod added_fibers;
 pub mod convert;
 pub mod format;
 pub mod layout;
