@@ -37,9 +37,9 @@
 
 pub mod cylinder_drag;
 pub mod drag_laws;
+pub mod immersed_boundary;
 mod relaxation;
 pub mod self_induced;
-pub mod immersed_boundary;
 pub mod shared_relaxation;
 
 pub use immersed_boundary::{CouplingMethod, ImmersedBoundaryParams};
