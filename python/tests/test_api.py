@@ -236,9 +236,14 @@ def test_a_damaged_checkpoint_is_refused_as_corrupt_never_resumed():
 
 
 def _steps_for(sim, seconds: float) -> int:  # type: ignore[no-untyped-def]
-    t0 = time.perf_counter()
+    """How many steps of ``sim`` take about ``seconds``: timed after two warm-up steps (the first
+    steps allocate), over at least 0.1 s so that a fast step is not mistimed."""
     sim.step(2)
-    return max(10, int(seconds / max((time.perf_counter() - t0) / 2, 1e-6)))
+    n, t0 = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - t0) < 0.1:
+        sim.step(1)
+        n += 1
+    return max(10, int(seconds * n / elapsed))
 
 
 def test_ctrl_c_stops_a_long_step_between_steps():

@@ -27,7 +27,9 @@ pub enum Seg {
     Index(usize),
 }
 
-/// Render a path as `fibers[2].material.radius`.
+/// Render a path as `fibers[2].material.radius`. A key that is not a bare TOML key (letters,
+/// digits, `_`, `-`) is written quoted with its escapes, `scene."\n"`, so the path stays on one
+/// line and cannot be mistaken for another.
 pub fn path_string(path: &[Seg]) -> String {
     let mut s = String::new();
     for seg in path {
@@ -36,7 +38,12 @@ pub fn path_string(path: &[Seg]) -> String {
                 if !s.is_empty() {
                     s.push('.');
                 }
-                s.push_str(k);
+                let bare = !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+                if bare {
+                    s.push_str(k);
+                } else {
+                    s.push_str(&format!("{k:?}"));
+                }
             }
             Seg::Index(i) => s.push_str(&format!("[{i}]")),
         }
@@ -313,6 +320,18 @@ mod tests {
             }
         }
         assert!(n >= 6, "gallery has {n} scenes");
+    }
+
+    #[test]
+    fn a_key_with_a_line_break_is_named_quoted_on_one_line() {
+        let text = format!("{MINIMAL}[scene]\n\"a\\nb\" = 1\n");
+        let e = load_toml(&text, "k.toml").unwrap_err().to_string();
+        assert!(!e.contains('\n'), "{e:?}");
+        assert!(e.contains(r#"scene."a\nb""#), "{e}");
+        assert_eq!(
+            path_string(&[Seg::Key("scene".into()), Seg::Key("name".into())]),
+            "scene.name"
+        );
     }
 
     #[test]
