@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import os
+import signal
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -11,6 +12,12 @@ from typing import Any
 import pytest
 
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+
+# A shell that starts the tests in the background (`make test &`, nohup) leaves SIGINT ignored, and
+# Python then keeps it ignored: the Ctrl-C tests here and in the viewer's child processes would
+# test nothing. Ctrl-C raises KeyboardInterrupt again (and children start with the default).
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 import fiberflow  # noqa: E402
 
