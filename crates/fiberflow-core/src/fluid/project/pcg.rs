@@ -11,6 +11,7 @@
 //! never accumulate a null-space component. `x += α d` waits for the next pass that reads `d`.
 
 use super::poisson::{dot, r_update, x_update, x_update_xpby, Level, NullSpace};
+use super::solver::PoissonProblem;
 use super::SolveStats;
 #[cfg(doc)]
 use crate::fluid::linalg::TRUST_RECURSIVE;
@@ -84,39 +85,30 @@ where
     }
 }
 
-/// Solve `A x = b` from the warm start `x` to `‖b − A x‖ ≤ tol·‖b‖` (`bnorm = ‖b‖ > 0`).
-/// `true_residual(x, r)` writes `r = b − A x` (in f64 from `x`) and returns `‖r‖²`; on entry `r`
-/// already holds the residual of the warm start and `rr0` its squared norm.
-/// `precond(r, z, scratch)` writes `z ≈ A⁻¹ r` (a fixed SPD linear map), may use `scratch`, and
-/// returns `z·r` (deterministic); on a singular system `z` is projected afterwards and `z·r`
-/// recomputed here.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn solve(
-    level: &Level,
-    null: &NullSpace,
+/// Solve `problem` (see [`PoissonProblem`]) from the warm start `x`; on entry `v.r` already holds
+/// the warm start's residual. `precond(r, z, scratch)` writes `z ≈ A⁻¹ r` (a fixed SPD linear
+/// map), may use `scratch`, and returns `z·r` (deterministic); on a singular system `z` is
+/// projected afterwards and `z·r` recomputed here.
+pub(crate) fn solve<R: Fn(&[f64], &mut [f32]) -> f64>(
+    problem: &PoissonProblem<'_, R>,
     x: &mut [f64],
     v: CgVectors<'_>,
-    true_residual: impl Fn(&[f64], &mut [f32]) -> f64,
-    rr0: f64,
-    bnorm: f64,
-    tol: f64,
-    max_iterations: usize,
     precond: impl FnMut(&[f32], &mut [f32], &mut [f32]) -> f64,
 ) -> SolveStats {
     let mut sys = PressureCg {
-        level,
-        null,
+        level: problem.level,
+        null: problem.null,
         x,
         v,
-        true_residual,
+        true_residual: &problem.true_residual,
         precond,
         pending: 0.0,
     };
     let control = CgControl {
-        rr0,
-        bnorm,
-        tol,
-        max_iterations,
+        rr0: problem.rr0,
+        bnorm: problem.bnorm,
+        tol: problem.tol,
+        max_iterations: problem.max_iterations,
         verify: true,
         at_least_one: false,
     };

@@ -54,18 +54,7 @@ impl PoissonSolver for Mgpcg<'_> {
         v: CgVectors<'_>,
     ) -> SolveStats {
         let (mg, fine) = (&mut *self.0, p.level);
-        pcg::solve(
-            fine,
-            p.null,
-            x,
-            v,
-            &p.true_residual,
-            p.rr0,
-            p.bnorm,
-            p.tol,
-            p.max_iterations,
-            |r, z, q| mg.precondition(fine, r, z, q),
-        )
+        pcg::solve(p, x, v, |r, z, q| mg.precondition(fine, r, z, q))
     }
 }
 
@@ -77,18 +66,7 @@ impl PoissonSolver for JacobiPcg {
         v: CgVectors<'_>,
     ) -> SolveStats {
         let fine = p.level;
-        pcg::solve(
-            fine,
-            p.null,
-            x,
-            v,
-            &p.true_residual,
-            p.rr0,
-            p.bnorm,
-            p.tol,
-            p.max_iterations,
-            |r, z, _| jacobi(fine, r, z),
-        )
+        pcg::solve(p, x, v, |r, z, _| jacobi(fine, r, z))
     }
 }
 
