@@ -8,7 +8,6 @@
 //! `cargo build --release -p fiberflow-scene --example peak_memory &&
 //!  /usr/bin/time -v target/release/examples/peak_memory 128 [strands per side, default 32] [tracers, default 100000]`
 
-use fiberflow_core::tracers::{TracerDomain, TracerSet};
 use fiberflow_core::Simulation;
 
 /// The scene used: `n³` cells, `strands²` strands of 32 particles, `tracers` tracers.
@@ -29,12 +28,7 @@ fn main() {
     let (_, built) = fiberflow_scene::load_toml(&text, "peak.toml").unwrap_or_else(|e| panic!("{e}"));
     let mut sim = Simulation::new(built.params.clone()).expect("valid parameters");
     sim.state.fibers = built.fiber_set.clone();
-    let tp = sim.params.tracers.clone();
-    let dom = TracerDomain {
-        flags: &sim.geometry.flags,
-        bc: &sim.geometry.bc,
-    };
-    sim.state.tracers = TracerSet::seeded(tp.count, tp.seed, &tp.source, &dom);
+    sim.seed_tracers();
     let initial = sim.state.clone();
     sim.step(built.dt as f32).expect("one step");
     let bytes = postcard::to_allocvec(&(&sim.params, &sim.state)).expect("checkpoint encodes");

@@ -4,7 +4,6 @@
 //! checkpointed with the encoded bytes and their copy alive together. Alone in its test binary so
 //! that the process's high-water mark is this run's (Linux: `VmHWM` of `/proc/self/status`).
 
-use fiberflow_core::tracers::{TracerDomain, TracerSet};
 use fiberflow_core::Simulation;
 
 fn peak_resident_bytes() -> Option<usize> {
@@ -30,12 +29,7 @@ fn the_memory_estimate_is_within_20_percent_of_the_peak_resident_set() {
     let (_, built) = fiberflow_scene::load_toml(text, "peak.toml").unwrap();
     let mut sim = Simulation::new(built.params.clone()).unwrap();
     sim.state.fibers = built.fiber_set.clone();
-    let tp = sim.params.tracers.clone();
-    let dom = TracerDomain {
-        flags: &sim.geometry.flags,
-        bc: &sim.geometry.bc,
-    };
-    sim.state.tracers = TracerSet::seeded(tp.count, tp.seed, &tp.source, &dom);
+    sim.seed_tracers();
     let initial = sim.state.clone();
     sim.step(built.dt as f32).unwrap();
     let bytes = postcard::to_allocvec(&(&sim.params, &sim.state)).unwrap();
