@@ -30,6 +30,7 @@ use crate::grid::kernels::{X_HI, X_LO, Y_HI, Y_LO, Z_HI, Z_LO};
 use crate::grid::{CellFlags, DomainBoundaries, FaceMasks};
 pub(crate) use null_space::NullSpace;
 use rayon::prelude::*;
+use std::ops::Range;
 pub(crate) use vectors::{dot, jacobi, r_update, x_update, x_update_xpby};
 
 /// Bit 6 of a cell byte: the cell is fluid.
@@ -324,27 +325,29 @@ impl Level {
 
     /// `out = A x` and returns `x·out` (deterministic).
     pub fn apply_dot(&self, x: &[f32], out: &mut [f32]) -> f64 {
-        let (n0, n1) = (self.n[0], self.n[1]);
-        let partial: Vec<f64> = out
-            .par_chunks_mut(self.slab())
-            .with_min_len(self.min_slabs())
-            .enumerate()
-            .map(|(k, o)| {
-                let mut s = 0.0f64;
-                for j in 0..n1 {
-                    let base = n0 * (j + n1 * k);
-                    let ob = &mut o[n0 * j..n0 * (j + 1)];
-                    self.row_into(x, j, k, None, ob);
-                    s += dot_lanes(ob, &x[base..base + n0]);
-                }
-                s
-            })
-            .collect();
-        partial.iter().sum()
+        self.sum_over_rows(out, |j, k, cells, o| {
+            self.row_into(x, j, k, None, o);
+            dot_lanes(o, &x[cells])
+        })
     }
 
     /// `out = b − A x`; returns `‖out‖²` (deterministic).
     pub fn residual(&self, x: &[f32], b: &[f32], out: &mut [f32]) -> f64 {
+        self.sum_over_rows(out, |j, k, cells, o| {
+            self.row_into(x, j, k, Some(&b[cells]), o);
+            dot_lanes(o, o)
+        })
+    }
+
+    /// Fill `out` row by row, slabs in parallel: `row(j, k, cells, o)` writes row `(j, k)` (the
+    /// flat indices `cells`) into `o` and returns its share of the sum. Returns the sum, per slab
+    /// in row order and then in slab order (deterministic).
+    #[inline]
+    fn sum_over_rows(
+        &self,
+        out: &mut [f32],
+        row: impl Fn(usize, usize, Range<usize>, &mut [f32]) -> f64 + Sync,
+    ) -> f64 {
         let (n0, n1) = (self.n[0], self.n[1]);
         let partial: Vec<f64> = out
             .par_chunks_mut(self.slab())
@@ -354,9 +357,7 @@ impl Level {
                 let mut s = 0.0f64;
                 for j in 0..n1 {
                     let base = n0 * (j + n1 * k);
-                    let ob = &mut o[n0 * j..n0 * (j + 1)];
-                    self.row_into(x, j, k, Some(&b[base..base + n0]), ob);
-                    s += dot_lanes(ob, ob);
+                    s += row(j, k, base..base + n0, &mut o[n0 * j..n0 * (j + 1)]);
                 }
                 s
             })
