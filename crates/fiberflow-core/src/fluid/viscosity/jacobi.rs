@@ -65,7 +65,7 @@ pub(super) fn sweep_row(sys: &System, row: usize, win: Window, b: &[f32], out: &
         }
     } else {
         // Equal lengths up front, so the loop has no bounds checks and vectorizes; each neighbour
-        // is kept by its mask bit ([`keep_if_bit`]).
+        // is kept by its mask bit ([`masked_neighbour_sum`]).
         let n = n0 - 2;
         let (ms, ds) = (&mask[base + 1..base + n0 - 1], &diag[base + 1..base + n0 - 1]);
         let (c, l, r, ym, yp, zm, zp, bb) = (
@@ -81,18 +81,12 @@ pub(super) fn sweep_row(sys: &System, row: usize, win: Window, b: &[f32], out: &
         let (oo, rs) = (&mut oo[..n], &mut rs[..n]);
         for i in 0..n {
             let m = ms[i] as u32;
-            let keep = |v: f32, bit: u32| keep_if_bit(v, m, bit);
-            let sum = keep(l[i], face_shift(0, 0))
-                + keep(r[i], face_shift(0, 1))
-                + keep(ym[i], face_shift(1, 0))
-                + keep(yp[i], face_shift(1, 1))
-                + keep(zm[i], face_shift(2, 0))
-                + keep(zp[i], face_shift(2, 1));
+            let sum = masked_neighbour_sum(m, [l[i], r[i], ym[i], yp[i], zm[i], zp[i]]);
             let d = ds[i] as f32;
             let rv = bb[i] - ((1.0 + alpha * d) * c[i] - alpha * sum);
             let corr = rv * (1.0 / (1.0 + alpha * d));
             // Off the unknowns (bit 6 clear): residual 0, the face copied.
-            rs[i] = keep(rv, UNKNOWN_SHIFT);
+            rs[i] = keep_if_bit(rv, m, UNKNOWN_SHIFT);
             oo[i] = if m & u32::from(UNKNOWN) != 0 { c[i] + corr } else { c[i] };
         }
     }

@@ -108,6 +108,20 @@ pub(super) fn neighbour_sum(
     sum
 }
 
+/// `Σ` of a face's six neighbours `[−x, +x, −y, +y, −z, +z]` (added in that order), each kept
+/// only where the face's mask `m` says it is an unknown ([`keep_if_bit`]): the branch-free form
+/// of [`neighbour_sum`] for the vectorized interior loops.
+#[inline(always)]
+pub(super) fn masked_neighbour_sum(m: u32, [xm, xp, ym, yp, zm, zp]: [f32; 6]) -> f32 {
+    let keep = |v: f32, bit: u32| keep_if_bit(v, m, bit);
+    keep(xm, face_shift(0, 0))
+        + keep(xp, face_shift(0, 1))
+        + keep(ym, face_shift(1, 0))
+        + keep(yp, face_shift(1, 1))
+        + keep(zm, face_shift(2, 0))
+        + keep(zp, face_shift(2, 1))
+}
+
 /// The backward-Euler system of one velocity component: its face layout, stencil tables and
 /// `α = ν·dt/dx²`.
 pub(super) struct System<'a> {
@@ -227,15 +241,9 @@ pub(super) fn apply(sys: &System, x: &[f32], out: &mut [f32]) -> f64 {
                 let (ms, ds) = (&mask[base + 1..base + n0 - 1], &diag[base + 1..base + n0 - 1]);
                 for i in 0..n {
                     let m = ms[i] as u32;
-                    let keep = |v: f32, bit: u32| keep_if_bit(v, m, bit);
-                    let sum = keep(l[i], face_shift(0, 0))
-                        + keep(r[i], face_shift(0, 1))
-                        + keep(ym[i], face_shift(1, 0))
-                        + keep(yp[i], face_shift(1, 1))
-                        + keep(zm[i], face_shift(2, 0))
-                        + keep(zp[i], face_shift(2, 1));
+                    let sum = masked_neighbour_sum(m, [l[i], r[i], ym[i], yp[i], zm[i], zp[i]]);
                     let ax = (1.0 + alpha * ds[i] as f32) * c[i] - alpha * sum;
-                    oo[i] = keep(ax, UNKNOWN_SHIFT);
+                    oo[i] = keep_if_bit(ax, m, UNKNOWN_SHIFT);
                 }
             }
             o[0] = face(0);
