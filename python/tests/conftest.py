@@ -9,6 +9,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
@@ -20,6 +21,7 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 import fiberflow  # noqa: E402
+from fiberflow.export import Recorder  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 SCENES = REPO / "scenes"
@@ -65,6 +67,45 @@ def tiny_box(**over: Any) -> dict[str, Any]:
     return s
 
 
+def record_hair_in_current(out: Path, formats: list[str], frames: int, tracers: int) -> tuple[fiberflow.Simulation, Recorder]:
+    """The hair-in-current scene on a grid 3 times coarser with `tracers` tracers, recorded in
+    `formats` to `out`: `frames` frames one scene frame apart, the first at t = 0; the recorder is
+    closed (its outputs assembled)."""
+    sim = fiberflow.Simulation(shrink(scene_dict("hair-in-current"), factor=3, tracers=tracers))
+    rec = Recorder(sim, out, formats)
+    rec.capture()
+    for _ in range(frames - 1):
+        sim.step(sim.steps_per_frame)
+        rec.capture()
+    rec.close()
+    return sim, rec
+
+
+def run_frames(run_dir: Path) -> dict[str, dict[str, np.ndarray]]:
+    """Every NPZ frame of a run directory: file name → array name → array."""
+    out = {}
+    for p in sorted((run_dir / "npz").glob("frame_*.npz")):
+        with np.load(p) as z:
+            out[p.name] = {k: z[k] for k in z.files}
+    return out
+
+
+def assert_same_frames(a: Path, b: Path, count: int) -> None:
+    """Runs `a` and `b` wrote the same `count` NPZ frames, bitwise."""
+    fa, fb = run_frames(a), run_frames(b)
+    assert sorted(fa) == sorted(fb) and len(fa) == count, (sorted(fa), sorted(fb))
+    for name in fa:
+        for k in fa[name]:
+            assert np.array_equal(fa[name][k], fb[name][k]), (name, k)
+
+
+def one_error_line(err: str) -> str:
+    """The one line of `err` that fiberflow wrote (asserting there is exactly one, and no traceback)."""
+    lines = [ln for ln in err.splitlines() if ln.startswith("fiberflow")]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
 @pytest.fixture
 def toml_scene(tmp_path: Path):  # type: ignore[no-untyped-def]
     """Write TOML text to a file and return its path."""
@@ -77,4 +118,5 @@ def toml_scene(tmp_path: Path):  # type: ignore[no-untyped-def]
     return make
 
 
-__all__ = ["REPO", "SCENES", "fiberflow", "scene_dict", "shrink", "tiny_box"]
+__all__ = ["REPO", "SCENES", "assert_same_frames", "fiberflow", "one_error_line", "record_hair_in_current", "run_frames",
+           "scene_dict", "shrink", "tiny_box"]

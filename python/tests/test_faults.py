@@ -23,9 +23,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
-from conftest import REPO
+from conftest import REPO, assert_same_frames, one_error_line
 from fiberflow.runner import RunRecord
 
 SCENE = """\
@@ -75,28 +74,6 @@ def _cmd(*args: str) -> list[str]:
     return [sys.executable, "-m", "fiberflow", *args]
 
 
-def _frames(d: Path) -> dict[str, dict[str, np.ndarray]]:
-    out = {}
-    for p in sorted((d / "npz").glob("frame_*.npz")):
-        with np.load(p) as z:
-            out[p.name] = {k: z[k] for k in z.files}
-    return out
-
-
-def _assert_same(a: Path, b: Path) -> None:
-    fa, fb = _frames(a), _frames(b)
-    assert sorted(fa) == sorted(fb) and len(fa) == FRAMES, (sorted(fa), sorted(fb))
-    for name in fa:
-        for k in fa[name]:
-            assert np.array_equal(fa[name][k], fb[name][k]), (name, k)
-
-
-def _one_line(err: str) -> str:
-    lines = [ln for ln in err.splitlines() if ln.startswith("fiberflow")]
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
-
-
 def _can_mount() -> bool:
     if shutil.which("unshare") is None:
         return False
@@ -144,12 +121,12 @@ def test_a_disk_that_fills_mid_run_fails_cleanly_and_resumes_once_there_is_room(
     assert r.returncode == 0, r.stderr
     err1 = (tmp_path / "err1").read_text()
     assert (tmp_path / "rc1").read_text().strip() == "1", err1
-    line = _one_line(err1)
+    line = one_error_line(err1)
     assert "No space left on device" in line and str(mnt / "run") in line, line
     assert "--resume" in err1
     assert json.loads((tmp_path / "run1.json").read_text())["status"] == "failed"
     assert (tmp_path / "rc2").read_text().strip() == "0", (tmp_path / "err2").read_text()
-    _assert_same(ref, saved)
+    assert_same_frames(ref, saved, FRAMES)
     assert not list(saved.rglob(".*.tmp*")), "no temporary file left behind"
 
 
@@ -173,7 +150,7 @@ def test_read_only_output_folder_and_working_directory_are_one_line_errors(
     for n, where in (("1", str(ro / "run")), ("2", "runs/faults")):
         err = (tmp_path / f"err{n}").read_text()
         assert (tmp_path / f"rc{n}").read_text().strip() == "2", err
-        line = _one_line(err)
+        line = one_error_line(err)
         assert "Read-only file system" in line and where in line and "--out" in line, line
 
 
@@ -193,7 +170,7 @@ def test_sigint_and_sigkill_at_random_moments_resume_bitwise_or_are_refused_clea
         _, err = proc.communicate(timeout=120)
         what = f"{sig.name} after {delay:.2f} s (rc {proc.returncode})"
         if proc.returncode == 0:
-            _assert_same(ref, out)
+            assert_same_frames(ref, out, FRAMES)
             outcomes.append("finished")
             continue
         if sig == signal.SIGINT:
@@ -204,18 +181,18 @@ def test_sigint_and_sigkill_at_random_moments_resume_bitwise_or_are_refused_clea
             assert proc.returncode == -signal.SIGKILL, (what, err)
         r = _sh(_cmd("run", str(scene), "--out", str(out), "--resume", "--quiet"))
         if r.returncode == 0:
-            _assert_same(ref, out)
+            assert_same_frames(ref, out, FRAMES)
             assert (out / "faults.usdc").is_file(), what
             outcomes.append("resumed")
             continue
         assert r.returncode == 2, (what, r.stderr)
-        line = _one_line(r.stderr)
+        line = one_error_line(r.stderr)
         assert "nothing to resume" in line or "--overwrite" in line, (what, line)
         if (out / "run.json").exists():
             RunRecord.read(out)  # whatever was left is a valid record, so --overwrite can clear it
         again = _sh([*cmd, "--overwrite"])
         assert again.returncode == 0, (what, again.stderr)
-        _assert_same(ref, out)
+        assert_same_frames(ref, out, FRAMES)
         outcomes.append("refused")
     assert outcomes.count("resumed") >= 1, outcomes
 
@@ -235,4 +212,4 @@ def test_ctrl_c_while_the_command_starts_exits_130_with_one_line() -> None:
         # 130, or killed by the SIGINT itself (-2, which a shell reports as 130) once Python re-raises it
         assert proc.returncode in (0, 130, -signal.SIGINT), what
         if proc.returncode != 0:
-            assert "Traceback" not in err and "interrupted" in _one_line(err), what
+            assert "Traceback" not in err and "interrupted" in one_error_line(err), what

@@ -13,9 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import fiberflow
-import numpy as np
 import pytest
-from conftest import tiny_box
+from conftest import assert_same_frames, one_error_line, tiny_box
 from fiberflow import runner
 from fiberflow.cli import main
 from fiberflow.runner import RunRecord
@@ -23,28 +22,6 @@ from fiberflow.runner import RunRecord
 HERE = Path(__file__).resolve().parent
 SCENES = HERE / "scenes"
 SMALL = SCENES / "small.toml"  # 6 frames, one step each
-
-
-def _frames(d: Path) -> dict[str, dict[str, np.ndarray]]:
-    out = {}
-    for p in sorted((d / "npz").glob("frame_*.npz")):
-        with np.load(p) as z:
-            out[p.name] = {k: z[k] for k in z.files}
-    return out
-
-
-def _assert_same_frames(a: Path, b: Path, count: int) -> None:
-    fa, fb = _frames(a), _frames(b)
-    assert sorted(fa) == sorted(fb) and len(fa) == count
-    for name in fa:
-        for k in fa[name]:
-            assert np.array_equal(fa[name][k], fb[name][k]), (name, k)
-
-
-def _one_error_line(err: str) -> str:
-    lines = [ln for ln in err.splitlines() if ln.startswith("fiberflow")]
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +49,7 @@ def test_disk_full_during_a_run_marks_it_failed_and_resume_finishes_it_bitwise(
     monkeypatch.setattr(runner, "write_bytes", full_on_third_checkpoint)
     assert main(["run", str(SMALL), "--out", str(out), "--formats", "npz", "--quiet"]) == 1
     err = capsys.readouterr().err
-    line = _one_error_line(err)
+    line = one_error_line(err)
     assert "No space left on device" in line and str(out / "checkpoint.bin") in line
     assert "--resume" in err
     meta = json.loads((out / "run.json").read_text())
@@ -80,14 +57,14 @@ def test_disk_full_during_a_run_marks_it_failed_and_resume_finishes_it_bitwise(
     monkeypatch.setattr(runner, "write_bytes", real)
     assert main(["run", str(SMALL), "--out", str(out), "--resume", "--quiet"]) == 0
     assert json.loads((out / "run.json").read_text())["status"] == "complete"
-    _assert_same_frames(reference, out, 6)
+    assert_same_frames(reference, out, 6)
 
 
 def test_an_unusable_output_path_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")
     assert main(["run", str(SMALL), "--out", str(blocker / "run"), "--quiet"]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert str(blocker) in line and "--out" in line
     assert blocker.read_text() == "not a folder"
 
@@ -96,7 +73,7 @@ def test_schema_to_an_unwritable_path_is_one_line(tmp_path: Path, capsys: pytest
     blocker = tmp_path / "a-file"
     blocker.write_text("x")
     assert main(["schema", "--out", str(blocker / "schema.json")]) == 2
-    assert str(blocker) in _one_error_line(capsys.readouterr().err)
+    assert str(blocker) in one_error_line(capsys.readouterr().err)
 
 
 # ---- --overwrite ----
@@ -107,7 +84,7 @@ def test_overwrite_refuses_a_run_json_that_is_not_a_run_record(tmp_path: Path, c
     (d / "run.json").write_text("{}\n")
     (d / "data.csv").write_text("1\n")
     assert main(["run", str(SMALL), "--frames", "2", "--out", str(d), "--overwrite", "--quiet"]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert "not a fiberflow run record" in line and str(d / "run.json") in line
     assert (d / "data.csv").read_text() == "1\n" and (d / "run.json").read_text() == "{}\n"
 
@@ -122,7 +99,7 @@ def test_overwrite_refuses_a_record_that_lists_files_outside_its_folder(tmp_path
     meta["files"].append("../victim.txt")
     (d / "run.json").write_text(json.dumps(meta))
     assert main(["run", str(SMALL), "--frames", "2", "--out", str(d), "--overwrite", "--quiet"]) == 2
-    assert "not a plain path inside the run directory" in _one_error_line(capsys.readouterr().err)
+    assert "not a plain path inside the run directory" in one_error_line(capsys.readouterr().err)
     assert victim.read_text() == "mine" and (d / "npz" / "frame_00001.npz").is_file()
 
 
@@ -136,7 +113,7 @@ def test_overwrite_removes_only_the_files_the_run_record_lists(tmp_path: Path,
     stray.write_text("someone else's")
     new_run = ["run", str(SMALL), "--frames", "2", "--out", str(d), "--formats", "npz", "--overwrite", "--quiet"]
     assert main(new_run) == 2
-    assert str(stray) in _one_error_line(capsys.readouterr().err)
+    assert str(stray) in one_error_line(capsys.readouterr().err)
     assert stray.read_text() == "someone else's" and (d / "vtk" / "fluid_00003.vti").is_file()  # nothing removed
     stray.unlink()
     assert main(new_run) == 0
@@ -177,7 +154,7 @@ def test_empty_and_bidi_override_scene_names_are_refused(scene: str, what: str, 
                                                          capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "r"
     assert main(["run", str(SCENES / scene), "--out", str(out), "--quiet"]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert scene in line and "scene.name" in line and what in line
     assert not out.exists()
 
@@ -188,7 +165,7 @@ def test_a_scene_file_that_is_not_utf8_is_one_line_naming_file_line_and_column(
     for argv in (["check", str(path)], ["run", str(path), "--out", str(tmp_path / "r"), "--quiet"],
                  ["info", str(path)]):
         assert main(argv) == 2, argv
-        line = _one_error_line(capsys.readouterr().err)
+        line = one_error_line(capsys.readouterr().err)
         assert f"{path}:3:6:" in line and "not UTF-8" in line, line
     assert not (tmp_path / "r").exists()
     with pytest.raises(fiberflow.SceneError, match="not UTF-8"):
@@ -198,7 +175,7 @@ def test_a_scene_file_that_is_not_utf8_is_one_line_naming_file_line_and_column(
 def test_a_scene_path_that_is_a_folder_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "x.toml").mkdir()
     assert main(["check", str(tmp_path / "x.toml")]) == 2
-    assert "x.toml" in _one_error_line(capsys.readouterr().err)
+    assert "x.toml" in one_error_line(capsys.readouterr().err)
 
 
 # ---- counts: threads, formats, steps ----
@@ -227,7 +204,7 @@ def test_a_huge_thread_count_is_refused_at_once_by_the_api() -> None:
 
 def test_formats_naming_no_format_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", str(SMALL), "--out", str(tmp_path / "r"), "--formats", ",", "--quiet"]) == 2
-    assert "--formats ',': no output format given" in _one_error_line(capsys.readouterr().err)
+    assert "--formats ',': no output format given" in one_error_line(capsys.readouterr().err)
     assert not (tmp_path / "r").exists()
 
 
@@ -269,7 +246,7 @@ def test_ctrl_c_at_the_first_frame_resumes_bitwise(reference: Path, tmp_path: Pa
     assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
     monkeypatch.undo()
     assert main(["run", str(SMALL), "--out", str(out), "--resume", "--quiet"]) == 0
-    _assert_same_frames(reference, out, 6)
+    assert_same_frames(reference, out, 6)
 
 
 def test_ctrl_c_before_the_first_checkpoint_says_how_to_start_again(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
@@ -288,7 +265,7 @@ def test_ctrl_c_before_the_first_checkpoint_says_how_to_start_again(tmp_path: Pa
     assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
     monkeypatch.undo()
     assert main(["run", str(SMALL), "--out", str(out), "--resume", "--quiet"]) == 2
-    assert "before its first checkpoint" in _one_error_line(capsys.readouterr().err)
+    assert "before its first checkpoint" in one_error_line(capsys.readouterr().err)
     assert main(["run", str(SMALL), "--out", str(out), "--overwrite", "--quiet", "--formats", "npz"]) == 0
 
 
@@ -298,7 +275,7 @@ def test_a_run_directory_copied_elsewhere_still_resumes(reference: Path, tmp_pat
     moved = tmp_path / "moved"
     shutil.copytree(out, moved)
     assert main(["run", str(SMALL), "--out", str(moved), "--resume", "--quiet"]) == 0
-    _assert_same_frames(reference, moved, 6)
+    assert_same_frames(reference, moved, 6)
 
 
 def test_ctrl_c_while_the_scene_loads_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

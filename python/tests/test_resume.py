@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import REPO, assert_same_frames
 from fiberflow.cli import main
 
 SCENE = """\
@@ -48,22 +48,7 @@ dt = 0.01
 end = 0.6
 fps = 20
 """
-
-
-def _frames(d: Path) -> dict[str, dict[str, np.ndarray]]:
-    out = {}
-    for p in sorted((d / "npz").glob("frame_*.npz")):
-        with np.load(p) as z:
-            out[p.name] = {k: z[k] for k in z.files}
-    return out
-
-
-def _assert_same(a: Path, b: Path) -> None:
-    fa, fb = _frames(a), _frames(b)
-    assert fa.keys() == fb.keys() and len(fa) == 13
-    for name in fa:
-        for k in fa[name]:
-            assert np.array_equal(fa[name][k], fb[name][k]), (name, k)
+FRAMES = 13
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +73,7 @@ def test_resume_after_interrupt_mid_frame_is_bitwise_identical(reference, tmp_pa
     assert meta["status"] == "interrupted" and meta["frames_done"] == 3 and meta["step"] == 17
     assert len(list((out / "npz").glob("frame_*.npz"))) == 4
     assert main(["run", str(scene), "--out", str(out), "--resume", "--quiet"]) == 0
-    _assert_same(full, out)
+    assert_same_frames(full, out, FRAMES)
     assert json.loads((out / "run.json").read_text())["status"] == "complete"
 
 
@@ -142,4 +127,4 @@ def test_sigint_leaves_a_usable_checkpoint_and_no_partial_frame(tmp_path: Path) 
                        cwd=REPO, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert main(["run", str(scene), "--out", str(tmp_path / "full"), "--formats", "npz", "--quiet"]) == 0
-    _assert_same(tmp_path / "full", out)
+    assert_same_frames(tmp_path / "full", out, FRAMES)

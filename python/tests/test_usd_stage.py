@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import fiberflow, scene_dict, shrink
-from fiberflow.export import Recorder
+from conftest import record_hair_in_current
 from fiberflow.export.usd import blender_fps, viridis
 
 FRAMES = 4
@@ -21,13 +20,7 @@ def stage_run(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-unty
     from pxr import Usd
 
     out = tmp_path_factory.mktemp("usd")
-    sim = fiberflow.Simulation(shrink(scene_dict("hair-in-current"), factor=3, tracers=200))
-    rec = Recorder(sim, out, ["usd"])
-    rec.capture()
-    for _ in range(FRAMES - 1):
-        sim.step(sim.steps_per_frame)
-        rec.capture()
-    rec.close()
+    sim, _ = record_hair_in_current(out, ["usd"], FRAMES, tracers=200)
     return out, sim, Usd.Stage.Open(str(out / "hair-in-current.usdc"))
 
 

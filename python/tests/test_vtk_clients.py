@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import fiberflow, scene_dict, shrink
-from fiberflow.export import Recorder
+from conftest import record_hair_in_current
 
 HERE = Path(__file__).resolve().parent
 FRAMES = 3
@@ -25,16 +24,8 @@ FRAMES = 3
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
     out = tmp_path_factory.mktemp("vtkrun")
-    sim = fiberflow.Simulation(shrink(scene_dict("hair-in-current"), factor=3, tracers=300))
-    rec = Recorder(sim, out, ["vtk"])
-    rec.capture()
-    times = [0.0]
-    for _ in range(FRAMES - 1):
-        sim.step(sim.steps_per_frame)
-        rec.capture()
-        times.append(rec.times[max(rec.times)])
-    rec.close()
-    return out, sim, times
+    sim, rec = record_hair_in_current(out, ["vtk"], FRAMES, tracers=300)
+    return out, sim, [rec.times[i] for i in sorted(rec.times)]
 
 
 @pytest.mark.skipif(shutil.which("pvpython") is None or shutil.which("xvfb-run") is None,
