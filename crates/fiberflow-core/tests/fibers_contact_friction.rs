@@ -2,10 +2,13 @@
 //! by θ (the floor is the slope), fluid coupling off, μ = 0.5. With tan θ < μ it stays put (moves
 //! less than 1% of its length in 1 s); with tan θ > μ it slides with the acceleration
 //! `g (sin θ − μ cos θ)` within 3%.
+mod common;
+
+use common::contact::contact_params;
 use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactWorkspace};
 use fiberflow_core::fibers::forces::FiberEnvironment;
 use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace};
+use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace};
 
 const FLOOR: FiberEnvironment<'static> = FiberEnvironment {
     extent: [10.0, 1.0, 1.0],
@@ -28,17 +31,13 @@ fn slide(theta: f32, mu: f32, t: f32) -> (f32, f32) {
         .add_straight([1.0, r, 0.45], [0.0, 0.0, 1.0], length, 11, mat)
         .unwrap();
     let g = 9.81f32;
-    let params = FiberParams {
-        gravity: [g * theta.sin(), -g * theta.cos(), 0.0],
-        buoyancy: false,
-        penalty_stiffness: 0.0,
-        contact: ContactParams {
-            enabled: true,
+    let params = contact_params(
+        [g * theta.sin(), -g * theta.cos(), 0.0],
+        ContactParams {
             friction: mu,
             ..Default::default()
         },
-        ..Default::default()
-    };
+    );
     let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
     let dt = 1e-3;
     let x0 = fibers.pos.iter().map(|p| p[0]).sum::<f32>() / 11.0;

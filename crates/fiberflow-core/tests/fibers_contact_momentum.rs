@@ -5,18 +5,13 @@
 //! never exceeds its initial value, for the default (soft) fibers and for fibers 10⁴× stiffer in
 //! bending and 100× in stretch. The projection response, by contrast, stores elastic energy in
 //! stiff modes (ω·dt ≫ 1) that shrinks with dt (the limit stated in `fibers::contact`).
+mod common;
+
+use common::contact::{contact_params, OPEN};
 use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactResponse, ContactWorkspace};
 use fiberflow_core::fibers::elastic::elastic_energy;
-use fiberflow_core::fibers::forces::FiberEnvironment;
 use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace, StretchStiffness};
-
-const OPEN: FiberEnvironment<'static> = FiberEnvironment {
-    extent: [1.0; 3],
-    periodic: [true; 3],
-    obstacles: &[],
-    fluid_density: 0.0,
-};
+use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace, StretchStiffness};
 
 fn kinetic(f: &FiberSet) -> f64 {
     f.vel
@@ -84,16 +79,13 @@ fn collide(dt: f32, stiffness: Stiffness, response: ContactResponse) -> Run {
         .unwrap();
     fibers.set_fiber_velocity(0, [0.0, 0.0, 0.05]);
     fibers.set_fiber_velocity(1, [-0.4, 0.0, 0.0]);
-    let params = FiberParams {
-        buoyancy: false,
-        penalty_stiffness: 0.0,
-        contact: ContactParams {
-            enabled: true,
+    let params = contact_params(
+        [0.0; 3],
+        ContactParams {
             response,
             ..Default::default()
         },
-        ..Default::default()
-    };
+    );
     let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
     let p0 = fibers.momentum();
     let scale = p0.iter().map(|x| x * x).sum::<f64>().sqrt();

@@ -1,34 +1,12 @@
 //! No pass-through: a slack rope pinned at both ends falls under gravity onto a fixed fiber
 //! crossing below it. With contact on, the distance between the two centrelines never falls below
 //! 0.95·(r₁ + r₂) at any step; with contact off the rope falls through (so the check can fail).
-use fiberflow_core::fibers::contact::{capsule, resolve, ContactParams, ContactWorkspace};
-use fiberflow_core::fibers::forces::FiberEnvironment;
+mod common;
+
+use common::contact::{centreline_distance, contact_params, DOWN, OPEN};
+use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactWorkspace};
 use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace};
-
-const OPEN: FiberEnvironment<'static> = FiberEnvironment {
-    extent: [1.0; 3],
-    periodic: [true; 3],
-    obstacles: &[],
-    fluid_density: 0.0,
-};
-
-/// Smallest centreline distance between the segments of fibers 0 and 1.
-fn centreline_distance(f: &FiberSet) -> f32 {
-    let (a, b) = (f.fiber_range(0), f.fiber_range(1));
-    let mut m = f32::INFINITY;
-    for i in a.start..a.end - 1 {
-        for j in b.start..b.end - 1 {
-            let (p, q) = (f.pos[i], f.pos[i + 1]);
-            let (u, v) = (f.pos[j], f.pos[j + 1]);
-            let (s, t) = capsule::closest_parameters(p, q, u, v);
-            let d = capsule::lerp(p, q, s);
-            let e = capsule::lerp(u, v, t);
-            m = m.min(((d[0] - e[0]).powi(2) + (d[1] - e[1]).powi(2) + (d[2] - e[2]).powi(2)).sqrt());
-        }
-    }
-    m
-}
+use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace};
 
 /// Returns (smallest centreline distance over the run, final height of the rope's middle − the
 /// fixed fiber's height).
@@ -54,16 +32,8 @@ fn drop_rope(contact: bool) -> (f32, f32) {
     let rope = fibers.add_fiber_with_rest_lengths(&pts, &rest, mat).unwrap();
     fibers.pin(rope, 0).unwrap();
     fibers.pin(rope, n - 1).unwrap();
-    let params = FiberParams {
-        gravity: [0.0, -9.81, 0.0],
-        buoyancy: false,
-        penalty_stiffness: 0.0,
-        contact: ContactParams {
-            enabled: contact,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let mut params = contact_params(DOWN, ContactParams::default());
+    params.contact.enabled = contact;
     let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
     let dt = 1e-3;
     let mut min_d = f32::INFINITY;
@@ -72,7 +42,7 @@ fn drop_rope(contact: bool) -> (f32, f32) {
         if contact {
             resolve(&mut fibers, &ws, &params, &OPEN, dt, &mut cws);
         }
-        min_d = min_d.min(centreline_distance(&fibers));
+        min_d = min_d.min(centreline_distance(&fibers, fixed, rope));
     }
     let mid = fibers.fiber_range(rope).start + n / 2;
     (min_d, fibers.pos[mid][1] - 0.5)

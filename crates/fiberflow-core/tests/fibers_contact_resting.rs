@@ -6,34 +6,12 @@
 //! projection of the remainder). Measured limits: without the margin, a resting contact flickers
 //! between touching and not and speeds of ~4e-4 m/s remain; with the default four passes,
 //! ~1.8e-4 m/s.
-use fiberflow_core::fibers::contact::{capsule, resolve, ContactParams, ContactWorkspace};
-use fiberflow_core::fibers::forces::FiberEnvironment;
+mod common;
+
+use common::contact::{centreline_distance, contact_params, DOWN, OPEN};
+use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactWorkspace};
 use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace};
-
-const OPEN: FiberEnvironment<'static> = FiberEnvironment {
-    extent: [1.0; 3],
-    periodic: [true; 3],
-    obstacles: &[],
-    fluid_density: 0.0,
-};
-
-/// Smallest centreline distance between the segments of fibers 0 and 1.
-fn centreline_distance(f: &FiberSet) -> f32 {
-    let (a, b) = (f.fiber_range(0), f.fiber_range(1));
-    let mut m = f32::INFINITY;
-    for i in a.start..a.end - 1 {
-        for j in b.start..b.end - 1 {
-            let (s, t) = capsule::closest_parameters(f.pos[i], f.pos[i + 1], f.pos[j], f.pos[j + 1]);
-            let (p, q) = (
-                capsule::lerp(f.pos[i], f.pos[i + 1], s),
-                capsule::lerp(f.pos[j], f.pos[j + 1], t),
-            );
-            m = m.min((0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>().sqrt());
-        }
-    }
-    m
-}
+use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace};
 
 /// Largest overlap (from the stage and from the geometry) and largest particle speed over the
 /// settled part of the run (after 1.5 s of 2 s).
@@ -59,18 +37,14 @@ fn settle(bending_stiffness: f32) -> (f32, f32, f32) {
         fibers.pin(f, 0).unwrap();
         fibers.pin(f, last).unwrap();
     }
-    let params = FiberParams {
-        gravity: [0.0, -9.81, 0.0],
-        buoyancy: false,
-        penalty_stiffness: 0.0,
-        contact: ContactParams {
-            enabled: true,
+    let params = contact_params(
+        DOWN,
+        ContactParams {
             thickness: 0.1 * r,
             passes: 1,
             ..Default::default()
         },
-        ..Default::default()
-    };
+    );
     let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
     let dt = 1e-3;
     let (mut pen, mut geo, mut speed) = (0.0f32, 0.0f32, 0.0f32);
@@ -81,7 +55,7 @@ fn settle(bending_stiffness: f32) -> (f32, f32, f32) {
         touched |= st.contacts > 0;
         if s >= 1500 {
             pen = pen.max(st.max_penetration);
-            geo = geo.max(2.0 * r - centreline_distance(&fibers));
+            geo = geo.max(2.0 * r - centreline_distance(&fibers, 0, 1));
             let v = fibers.vel.iter().map(|v| v.iter().map(|x| x * x).sum::<f32>().sqrt());
             speed = speed.max(v.fold(0.0, f32::max));
         }

@@ -3,10 +3,13 @@
 //! apart along it come closer than 0.95·2r; with self collision off the same rope does pass through itself (so the check can
 //! fail). `cargo test --release -p fiberflow-core --test fibers_contact_self -- --ignored` runs a
 //! rope four times longer for 4000 steps.
+mod common;
+
+use common::contact::{contact_params, DOWN};
 use fiberflow_core::fibers::contact::{capsule, resolve, ContactParams, ContactWorkspace};
 use fiberflow_core::fibers::forces::FiberEnvironment;
 use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace, StretchStiffness};
+use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace, StretchStiffness};
 
 const FLOOR: FiberEnvironment<'static> = FiberEnvironment {
     extent: [1.0, 2.0, 1.0],
@@ -55,19 +58,15 @@ fn drop_rope(n: usize, steps: usize, self_collision: bool) -> (f32, f32) {
     let mut fibers = FiberSet::new();
     fibers.add_fiber(&pts, mat).unwrap();
     let exclusion = 2;
-    let params = FiberParams {
-        gravity: [0.0, -9.81, 0.0],
-        buoyancy: false,
-        penalty_stiffness: 0.0,
-        contact: ContactParams {
-            enabled: true,
+    let params = contact_params(
+        DOWN,
+        ContactParams {
             self_collision,
             exclusion: exclusion as u32,
             thickness: 0.1 * r,
             ..Default::default()
         },
-        ..Default::default()
-    };
+    );
     let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
     let dt = 1e-3;
     let mut closest = f32::INFINITY;

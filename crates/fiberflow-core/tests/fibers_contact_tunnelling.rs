@@ -2,17 +2,12 @@
 //! contact substeps (the step's motion replayed in pieces of half a radius) stop it: at every step
 //! its centreline stays at least 0.95·(r₁ + r₂) from the fixed fiber and it ends on its side. With
 //! a single contact substep the same fiber tunnels through (so the check can fail).
-use fiberflow_core::fibers::contact::{capsule, resolve, ContactParams, ContactWorkspace};
-use fiberflow_core::fibers::forces::FiberEnvironment;
-use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace};
+mod common;
 
-const OPEN: FiberEnvironment<'static> = FiberEnvironment {
-    extent: [1.0; 3],
-    periodic: [true; 3],
-    obstacles: &[],
-    fluid_density: 0.0,
-};
+use common::contact::{contact_params, OPEN};
+use fiberflow_core::fibers::contact::{capsule, resolve, ContactParams, ContactWorkspace};
+use fiberflow_core::fibers::integrate::step_uncoupled;
+use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace};
 
 /// Smallest centreline distance between fibers 0 and 1 over the run, and the flying fiber's final
 /// centre-of-mass x (the fixed fiber lies at x = 0.5, the flier starts at x < 0.5).
@@ -32,16 +27,13 @@ fn fire(max_substeps: u32) -> (f32, f32, usize) {
         .unwrap();
     let dt = 1e-3f32;
     fibers.set_fiber_velocity(flier, [6.0 * r / dt, 0.0, 0.0]);
-    let params = FiberParams {
-        buoyancy: false,
-        penalty_stiffness: 0.0,
-        contact: ContactParams {
-            enabled: true,
+    let params = contact_params(
+        [0.0; 3],
+        ContactParams {
             max_substeps,
             ..Default::default()
         },
-        ..Default::default()
-    };
+    );
     let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
     let (mut min_d, mut substeps) = (f32::INFINITY, 0);
     for s in 0..20 {

@@ -2,6 +2,8 @@
 #![allow(dead_code)]
 use fiberflow_core::grid::{Boundary, DomainBoundaries, Face};
 
+pub mod contact;
+
 /// All faces periodic.
 pub fn periodic_all() -> DomainBoundaries {
     let mut bc = DomainBoundaries::closed();
