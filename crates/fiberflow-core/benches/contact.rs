@@ -1,21 +1,32 @@
-//! Contact benchmark: the `contact` stage (broad phase, narrow phase and response, implicit and
-//! projection) on a dense
+//! Contact benchmark: the `contact` stage (broad phase, narrow phase and response) on a dense
 //! tangle of free straight fibers, 32 particles each, random positions and orientations at the same
 //! density for every size, falling under gravity after an implicit fiber step. Prints µs per segment
-//! per step (the best of several steps, and the median) and the contact count, for 8k and 131k
-//! segments by default, and the ratio of the per-segment costs (linear scaling gives 1). On Linux
-//! it also prints the CPU time of all threads per segment and step (mean over the steps), which a
-//! machine shared with other work leaves nearly unchanged where wall times are not.
+//! per step (the best of the steps, and the median) and the contacts of the last step, for 8k and
+//! 127k segments by default, and the ratio of the per-segment costs (linear scaling gives 1). On
+//! Linux it also prints the CPU time of all threads per segment and step (mean over the steps),
+//! which a machine shared with other work leaves nearly unchanged where wall times are not.
 //!
-//! Run: `cargo bench -p fiberflow-core --bench contact` (optionally `-- 256 4096` fiber counts).
+//! The random tangle starts with its capsules overlapping. By default its overlaps are first
+//! removed with the particles held still (ten steps without gravity, velocities zeroed after each), so
+//! the steps timed are those of a tangle in contact: the resting tangle. `fresh` times the tangle as
+//! generated instead, whose overlaps the first step removes by setting the capsules flying apart
+//! at ~0.25 m/s (every later step then takes the largest number of contact substeps).
+//!
+//! Run: `cargo bench -p fiberflow-core --bench contact` (optionally `-- fresh`, fiber counts such
+//! as `-- 256 4096`, `implicit` or `projection` for one response only).
 use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactResponse, ContactWorkspace};
 use fiberflow_core::fibers::forces::FiberEnvironment;
 use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace};
+use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace};
 use std::time::Instant;
+
+#[path = "../tests/common/contact.rs"]
+mod scenes;
 
 const PARTICLES: usize = 32;
 const STEPS: usize = 8;
+const DT: f32 = 2e-3;
+const REST_STEPS: usize = 10;
 
 /// CPU seconds used so far by all the process's threads (Linux scheduler statistics; 0 elsewhere).
 fn cpu_seconds() -> f64 {
@@ -50,49 +61,71 @@ fn tangle(fibers: usize) -> FiberSet {
     set
 }
 
+/// Remove the tangle's overlaps and relax it with its particles held still: steps of the fiber
+/// integrator and the contact stage without gravity, the velocities zeroed after each.
+fn rest(fibers: &mut FiberSet, env: &FiberEnvironment) {
+    let params = scenes::contact_params([0.0; 3], ContactParams::default());
+    let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
+    for s in 0..REST_STEPS {
+        step_uncoupled(fibers, &mut ws, &params, env, s as f64 * DT as f64, DT).unwrap();
+        resolve(fibers, &ws, &params, env, DT, &mut cws);
+        fibers.vel.iter_mut().for_each(|v| *v = [0.0; 3]);
+    }
+}
+
 fn main() {
-    let args: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
-    let counts = if args.is_empty() { vec![264, 4096] } else { args };
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let counts: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let counts = if counts.is_empty() { vec![264, 4096] } else { counts };
+    let fresh = args.iter().any(|a| a == "fresh");
+    let responses: Vec<ContactResponse> = [
+        ("implicit", ContactResponse::Implicit),
+        ("projection", ContactResponse::Projection),
+    ]
+    .into_iter()
+    .filter(|(name, _)| !args.iter().any(|a| a == "implicit" || a == "projection") || args.iter().any(|a| a == name))
+    .map(|(_, r)| r)
+    .collect();
     let env = FiberEnvironment {
         extent: [2.0; 3],
         periodic: [true; 3],
         obstacles: &[],
         fluid_density: 0.0,
     };
-    println!("threads: {}", rayon::current_num_threads());
-    for response in [ContactResponse::Implicit, ContactResponse::Projection] {
+    let kind = if fresh { "fresh" } else { "resting" };
+    println!("threads: {}; {kind} tangle", rayon::current_num_threads());
+    for response in responses {
         println!("response {response:?}");
-        run(&counts, &env, response);
+        run(&counts, &env, response, fresh);
     }
 }
 
-fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse) {
-    let params = FiberParams {
-        gravity: [0.0, -9.81, 0.0],
-        buoyancy: false,
-        penalty_stiffness: 0.0,
-        contact: ContactParams {
-            enabled: true,
+fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse, fresh: bool) {
+    let params = scenes::contact_params(
+        scenes::DOWN,
+        ContactParams {
             response,
             ..Default::default()
         },
-        ..Default::default()
-    };
-    let dt = 2e-3;
+    );
     let mut per_segment = Vec::new();
     for &f in counts {
         let mut fibers = tangle(f);
+        if !fresh {
+            rest(&mut fibers, env);
+        }
         let segments = f * (PARTICLES - 1);
         let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
         let mut times = Vec::new();
-        let (mut contacts, mut cpu) = (0, 0.0);
+        let (mut contacts, mut substeps, mut cpu) = (0, 0, 0.0);
         for s in 0..STEPS {
-            step_uncoupled(&mut fibers, &mut ws, &params, env, s as f64 * dt, dt as f32).unwrap();
+            step_uncoupled(&mut fibers, &mut ws, &params, env, s as f64 * DT as f64, DT).unwrap();
             let (t0, c0) = (Instant::now(), cpu_seconds());
-            let st = resolve(&mut fibers, &ws, &params, env, dt as f32, &mut cws);
+            let st = resolve(&mut fibers, &ws, &params, env, DT, &mut cws);
             times.push(t0.elapsed().as_secs_f64());
             cpu += cpu_seconds() - c0;
             contacts = st.contacts;
+            substeps = substeps.max(st.substeps);
         }
         let cpu = cpu * 1e6 / (STEPS * segments) as f64;
         times.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -101,13 +134,13 @@ fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse) {
             times[times.len() / 2] * 1e6 / segments as f64,
         );
         println!(
-            "{f} fibers × {PARTICLES} ({segments} segments): contact {best:.3} µs/segment/step (median {med:.3}; CPU {cpu:.3}), {contacts} contacts"
+            "{f} fibers × {PARTICLES} ({segments} segments): contact {best:.3} µs/segment/step (median {med:.3}; CPU {cpu:.3}), {contacts} contacts, ≤ {substeps} substeps"
         );
-        per_segment.push(best);
+        per_segment.push(cpu);
     }
     if per_segment.len() >= 2 {
         println!(
-            "per-segment cost, largest / smallest size: {:.2}",
+            "per-segment CPU cost, largest / smallest size: {:.2}",
             per_segment[per_segment.len() - 1] / per_segment[0]
         );
     }
