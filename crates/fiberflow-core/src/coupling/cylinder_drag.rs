@@ -46,6 +46,7 @@
 //! continuous quadratic law would, never past it.
 
 use super::drag_laws::cox1970;
+use super::fast_math;
 
 /// Optional constant coefficients replacing the correlations (dimensionless, on the diameter).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -191,7 +192,7 @@ impl CylinderLaw {
     fn white(&self, wn: f32) -> f32 {
         self.half_rho_d_n * wn
             + if self.white_visc > 0.0 {
-                self.white_visc * wn.cbrt()
+                self.white_visc * fast_math::cbrt(wn)
             } else {
                 0.0
             }
@@ -206,7 +207,7 @@ impl CylinderLaw {
 
     /// Secant coefficients `(c∥, c⊥)` per unit length (kg/(m·s)) at tangential and normal
     /// relative speeds `wt`, `wn` (m/s): the force per unit length is `c∥ w_t + c⊥ w_n`.
-    #[inline]
+    #[inline(always)]
     pub fn secant(&self, wt: f32, wn: f32) -> (f32, f32) {
         let inertial_n = if self.re_per_speed <= 0.0 || wn >= self.white_above {
             self.white(wn)

@@ -37,6 +37,7 @@
 
 pub mod cylinder_drag;
 pub mod drag_laws;
+mod fast_math;
 pub mod immersed_boundary;
 mod relaxation;
 pub mod self_induced;
@@ -464,15 +465,23 @@ pub fn couple(
     stats
 }
 
-/// The per-component `share` weighted by the direction of `w` (its mean when `w = 0`).
+/// The weights of the three components in the direction of `w`, `w_a²/|w|²` (a third each when
+/// `w = 0`), for [`along`].
 #[inline]
-fn along(share: [f32; 3], w: [f32; 3]) -> f32 {
+fn direction_weights(w: [f32; 3]) -> [f32; 3] {
     let ww = dot(w, w);
     if ww > 0.0 {
-        (w[0] * w[0] * share[0] + w[1] * w[1] * share[1] + w[2] * w[2] * share[2]) / ww
+        let inv = 1.0 / ww;
+        w.map(|x| x * x * inv)
     } else {
-        (share[0] + share[1] + share[2]) / 3.0
+        [1.0 / 3.0; 3]
     }
+}
+
+/// The per-component `share` weighted by the direction weights `q` ([`direction_weights`]).
+#[inline]
+fn along(share: [f32; 3], q: [f32; 3]) -> f32 {
+    q[0] * share[0] + q[1] * share[1] + q[2] * share[2]
 }
 
 /// Spread `−impulse/(dt·ρdx³)` of every particle onto the faces of `force` with its fiber's

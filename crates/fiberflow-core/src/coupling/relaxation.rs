@@ -3,8 +3,8 @@
 //! relaxation of [`super`] and, with `ExponentialWithForces`, the fiber's forced equilibrium.
 
 use super::{
-    along, cylinder_drag, drag_impulse, interpolate_with, particle_drag, self_induced, shared_relaxation,
-    CouplingParams, DragIntegration, DragLaw, Kernel,
+    along, cylinder_drag, direction_weights, drag_impulse, interpolate_with, particle_drag, self_induced,
+    shared_relaxation, CouplingParams, DragIntegration, DragLaw, Kernel,
 };
 use crate::fibers::added_mass::added_mass_of;
 use crate::fibers::{dot, sub, FiberSet};
@@ -163,7 +163,8 @@ pub(super) fn fiber_impulses(
         let w = sub(u, fib.vel[p]);
         let self_load = correct.then(|| {
             let m = &mob[q];
-            let (share, own) = (along([m[1], m[2], m[3]], w), along([m[4], m[5], m[6]], w));
+            let q = direction_weights(w);
+            let (share, own) = (along([m[1], m[2], m[3]], q), along([m[4], m[5], m[6]], q));
             (self_induced::line_factor(share, own, kernel), &self_mob)
         });
         let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w, self_load, cylinder.as_ref());

@@ -38,19 +38,26 @@
 //!
 //! With `w` the interpolated (disturbed) relative velocity, the undisturbed one solves
 //! `w∞ = w + K c(w∞) w∞` per principal direction, i.e. the law's coefficient `c(w∞)` acts on `w`
-//! amplified to `c/(1 − K c)`; a few fixed-point sweeps solve it.
+//! amplified to `c/(1 − K c)`. Two fixed-point sweeps solve it with the law and `K` evaluated
+//! twice per particle: at `w`, which gives the amplification `a₁ = 1/(1 − K(w) c(w))`, and at
+//! `u₁ = a₁ w`, which gives `a₂`; the law at `u₂ = a₂ w` is taken on the secant through its two
+//! values instead of a third evaluation. Against the converged fixed point the coefficients err
+//! by at most 2% where a fiber's particles are ≥ dx/2 apart (line factor ≤ 2) at Re_d ≥ 0.3 and 3%
+//! in creeping flow (`tests` below).
 //!
 //! # Limits
 //! - Steady: the estimate is the disturbance once the kernel's fluid has been replaced a few
 //!   times (after ~`σ/U` or `σ²/ν`); within that time of an impulsive start it over-corrects.
 //! - Measured (`tests/`): a fixed fiber in a stream at Re_d = 1–1000 (`U dx/ν` = 10–10⁴) feels
 //!   within 2% of the law's drag at dx and dx/2; a rod settling at Re_d = 0.1 (`U dx/ν` = 1 and ½,
-//!   the coarse cell one Oseen length) falls at 0.96 and 0.99 of the law's speed (1.28 and 1.40
+//!   the coarse cell one Oseen length) falls at 0.96 and 1.00 of the law's speed (1.28 and 1.40
 //!   uncorrected) in a box 24 Oseen lengths wide; narrower boxes slow it (12 wide: −4%).
 //! - `K c` is capped at [`MAX_KC`]: a force that would stop the fluid of its cells (a fiber much
 //!   thicker than the grid can carry) is not corrected further.
 //! - Only the cylinder law uses it (the law whose force is stated for an undisturbed stream);
 //!   one-way coupling has no self-induced velocity.
+
+use super::fast_math;
 
 /// `2√2 e^{(1−γ)/2}`: the creeping-flow limit `Φ → ln(κ₀/Re_σ)` of the regularized Oseenlet.
 const KAPPA0: f32 = 3.494_23;
@@ -65,30 +72,33 @@ pub const SIGMA_OVER_DX: f32 = 0.7;
 pub const CREEPING_WIDTH: f32 = 3.0;
 /// The largest `K c` corrected (amplification at most `1/(1 − MAX_KC)`).
 pub const MAX_KC: f32 = 0.8;
-/// Fixed-point sweeps for `w∞`.
-const SWEEPS: usize = 2;
 
 /// `Φ(x)/x`, `x = 1/Re_σ`: the regularized Oseenlet's self-velocity `Δu = f Φ/(4πμ)` of a
 /// Gaussian of width `σ` in closed form, `Φ ≈ ln(1 + κ₀ x)·(3x + √(2π)/κ₀)/(3x + 1)`, divided by
 /// `x` so that the advective limit `x → 0` (`√(2π)`) needs no `ν`.
 #[inline]
 pub fn oseen_phi_over_x(x: f32) -> f32 {
-    widened_phi_over_x(x, 1.0)
+    fast_math::ln_1p_over(KAPPA0, x) * (3.0 * x + INERTIAL) / (3.0 * x + 1.0)
 }
 
 /// [`oseen_phi_over_x`] of the solver's kernel: the Gaussian's closed form with its width in the
 /// logarithm `β(x)` ([`creeping_width`]) times `σ`, `Φ ≈ ln(1 + κ₀ x/β)·(3x + β √(2π)/κ₀)/(3x + 1)`
-/// (the same advective limit, `ln(κ₀ x/β)` in creeping flow).
+/// (the same advective limit, `ln(κ₀ x/β)` in creeping flow). With `β = n/d` written as its
+/// numerator and denominator, two divisions and one logarithm.
 #[inline]
 pub fn kernel_phi_over_x(x: f32) -> f32 {
-    widened_phi_over_x(x, creeping_width(x))
-}
-
-#[inline]
-fn widened_phi_over_x(x: f32, beta: f32) -> f32 {
-    let k = KAPPA0 / beta;
-    let log_over_x = if x > 1e-6 { (k * x).ln_1p() / x } else { k };
-    log_over_x * (3.0 * x + INERTIAL * beta) / (3.0 * x + 1.0)
+    let xx = x * x;
+    let (num, den) = (0.5 + CREEPING_WIDTH * xx, 0.5 + xx);
+    let k = KAPPA0 * den / num;
+    // ln(1 + k x)/x = k ln(u)/(u − 1), u = 1 ⊕ k x ([`fast_math::ln_1p_over`]), and
+    // (3x + √(2π)/κ₀ · β)/(3x + 1) over the common denominator of β, in one division.
+    let u = 1.0 + k * x;
+    let ratio = 3.0 * x * den + INERTIAL * num;
+    if u > 1.0 {
+        u.ln() * k * ratio / ((u - 1.0) * (3.0 * x + 1.0) * den)
+    } else {
+        k * ratio / ((3.0 * x + 1.0) * den)
+    }
 }
 
 /// The kernel's width in the creeping-flow logarithm over its advective width, at `x = 1/Re_σ`:
@@ -106,8 +116,8 @@ pub fn creeping_width(x: f32) -> f32 {
 pub struct SelfMobility {
     /// `1/(4π ρ dx σ)`.
     pre: f32,
-    sigma: f32,
-    nu: f32,
+    /// `ν/σ` (m/s): `x = 1/Re_σ` is this over the speed.
+    nu_over_sigma: f32,
     /// `ν/L`: below this speed the Oseen length exceeds the fiber and the fiber's length cuts
     /// the logarithm off.
     floor_speed: f32,
@@ -120,8 +130,7 @@ impl SelfMobility {
         let sigma = SIGMA_OVER_DX * dx;
         Self {
             pre: 1.0 / (4.0 * std::f32::consts::PI * rho * dx * sigma),
-            sigma,
-            nu,
+            nu_over_sigma: nu / sigma,
             floor_speed: if len > 0.0 { nu / len } else { 0.0 },
         }
     }
@@ -134,7 +143,8 @@ impl SelfMobility {
         if u <= 0.0 {
             return 0.0;
         }
-        share * self.pre / u * kernel_phi_over_x(self.nu / (u * self.sigma))
+        let inv_u = 1.0 / u;
+        share * self.pre * inv_u * kernel_phi_over_x(self.nu_over_sigma * inv_u)
     }
 }
 
@@ -146,25 +156,28 @@ pub fn line_factor(share: f32, own: f32, kernel: super::Kernel) -> f32 {
         super::Kernel::Trilinear => 8.0 / 27.0,
         super::Kernel::Peskin4 => 27.0 / 512.0,
     };
+    // n_p (s_p/s̄)^½ = (S_p/s_p)(s_p/s̄)^½ = S_p/(s_p s̄)^½.
     if own > 0.0 {
-        share / own * (own / mean_own).sqrt()
+        share / (own * mean_own).sqrt()
     } else {
         0.0
     }
 }
 
-/// The amplification `1/(1 − K c)` of a coefficient `c` (kg/s) at self-mobility `k`.
+/// The amplifications `1/(1 − K c)` of the two coefficients at `K c` = `kc` (one division).
 #[inline]
-fn amplification(kc: f32) -> f32 {
-    1.0 / (1.0 - kc.clamp(0.0, MAX_KC))
+fn amplifications(kc: (f32, f32)) -> (f32, f32) {
+    let (a, b) = (1.0 - kc.0.clamp(0.0, MAX_KC), 1.0 - kc.1.clamp(0.0, MAX_KC));
+    let inv = 1.0 / (a * b);
+    (b * inv, a * inv)
 }
 
 /// Drag coefficients `(c∥, c⊥)` (kg/s) acting on the interpolated relative velocity, whose
 /// tangential and normal magnitudes are `wt`, `wn` (m/s), such that the force is the law's at
 /// the undisturbed velocity. `law(wt, wn)` gives the law's secant coefficients at relative
 /// speeds `wt`, `wn`; `mobility(speed)` the self-mobility (m/s per N) when the kernel's fluid
-/// crosses it at `speed`, the undisturbed relative speed (from the interpolated one at the first
-/// sweep).
+/// crosses it at `speed`, the undisturbed relative speed (the interpolated one at the first
+/// evaluation).
 #[inline]
 pub fn undisturbed_coefficients(
     wt: f32,
@@ -173,18 +186,30 @@ pub fn undisturbed_coefficients(
     law: impl Fn(f32, f32) -> (f32, f32),
 ) -> (f32, f32) {
     let w = (wt * wt + wn * wn).sqrt();
-    let mut c = law(wt, wn);
-    let mut amp = (1.0, 1.0);
-    let mut k = mobility(w);
-    for sweep in 1..=SWEEPS {
-        amp = (amplification(k * c.0), amplification(k * c.1));
-        let (ut, un) = (wt * amp.0, wn * amp.1);
-        c = law(ut, un);
-        if sweep < SWEEPS {
-            k = mobility((ut * ut + un * un).sqrt());
-        }
+    let c0 = law(wt, wn);
+    let k0 = mobility(w);
+    let a1 = amplifications((k0 * c0.0, k0 * c0.1));
+    let (ut, un) = (wt * a1.0, wn * a1.1);
+    let c1 = law(ut, un);
+    let k1 = mobility((ut * ut + un * un).sqrt());
+    let a2 = amplifications((k1 * c1.0, k1 * c1.1));
+    (
+        secant_extrapolation(c0.0, c1.0, a1.0, a2.0) * a2.0,
+        secant_extrapolation(c0.1, c1.1, a1.1, a2.1) * a2.1,
+    )
+}
+
+/// The law's coefficient at the amplification `a2` from its values `c0` at 1 and `c1` at `a1`
+/// (the speeds `w`, `a1 w`, `a2 w`) on the secant through them, at most one secant span beyond
+/// `a1` (`c1` when the two are within 10⁻⁴ of each other).
+#[inline]
+fn secant_extrapolation(c0: f32, c1: f32, a1: f32, a2: f32) -> f32 {
+    let span = a1 - 1.0;
+    if span > 1e-4 {
+        c1 + (c1 - c0) * ((a2 - a1) / span).clamp(-1.0, 1.0)
+    } else {
+        c1
     }
-    (c.0 * amp.0, c.1 * amp.1)
 }
 
 #[cfg(test)]
@@ -209,6 +234,58 @@ mod tests {
             cn * w,
             q * w_inf * w_inf
         );
+    }
+
+    /// The coefficients of the cylinder law at the undisturbed velocity, from two evaluations of
+    /// the law and the self-mobility, are within 2% of the converged fixed point
+    /// `w∞ = w + K(|w∞|) c(w∞) w∞` (300 sweeps) at Re_d ≥ 0.3 and within 3% in creeping flow, for
+    /// a rod whose particles are dx/2 apart (line factors 1–2) on three grids, broadside and
+    /// yawed.
+    #[test]
+    fn two_evaluations_are_within_three_percent_of_the_converged_fixed_point() {
+        use crate::coupling::cylinder_drag::{CylinderLaw, CylinderOverrides};
+        let (rho, a, len) = (1000.0f32, 5e-4f32, 0.08f32);
+        let mut worst = [0.0f32; 2];
+        for re in [0.01f32, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0, 1e3, 1e4] {
+            let nu = 0.1 * 2.0 * a / re;
+            let law = CylinderLaw::new(rho, nu, a, len, CylinderOverrides::default());
+            for dx in [0.01f32, 0.005, 0.0025] {
+                let mob = SelfMobility::new(rho, nu, dx, len);
+                let share = dx / 2.0;
+                let c = |ut: f32, un: f32| {
+                    let (cp, cn) = law.secant(ut, un);
+                    (cp * share, cn * share)
+                };
+                for line in [1.0f32, 1.5, 2.0] {
+                    for f in [0.3f32, 0.6, 1.0] {
+                        for yaw in [0.0f32, 0.3, 1.0, 3.0] {
+                            let (wn, wt) = (0.1 * f, 0.1 * f * yaw);
+                            let got = undisturbed_coefficients(wt, wn, |u| mob.at(line, u), c);
+                            let (mut ut, mut un) = (wt, wn);
+                            let mut amp = (1.0, 1.0);
+                            for _ in 0..300 {
+                                let (cp, cn) = c(ut, un);
+                                let k = mob.at(line, (ut * ut + un * un).sqrt());
+                                amp = amplifications((k * cp, k * cn));
+                                (ut, un) = (wt * amp.0, wn * amp.1);
+                            }
+                            let (cp, cn) = c(ut, un);
+                            let want = (cp * amp.0, cn * amp.1);
+                            let i = usize::from(re < 0.3);
+                            worst[i] = worst[i].max((got.1 / want.1 - 1.0).abs());
+                            if wt > 0.0 {
+                                worst[i] = worst[i].max((got.0 / want.0 - 1.0).abs());
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "worst relative error: Re_d ≥ 0.3 {:.4}, below {:.4}",
+            worst[0], worst[1]
+        );
+        assert!(worst[0] < 0.02 && worst[1] < 0.03, "{worst:?}");
     }
 
     /// `E₁(b) e^b` by its series below 1 and its continued fraction above.
@@ -284,6 +361,11 @@ mod tests {
         for e in -20..=20 {
             let x = 10f32.powf(e as f32 / 8.0);
             assert!(kernel_phi_over_x(x) <= oseen_phi_over_x(x) * (1.0 + 1e-6), "x {x}");
+            // The closed form with β = creeping_width(x), in f64.
+            let (xd, beta) = (x as f64, creeping_width(x) as f64);
+            let want =
+                (KAPPA0 as f64 * xd / beta).ln_1p() / xd * (3.0 * xd + INERTIAL as f64 * beta) / (3.0 * xd + 1.0);
+            assert!((kernel_phi_over_x(x) as f64 / want - 1.0).abs() < 1e-6, "x {x}");
         }
     }
 }
