@@ -8,11 +8,10 @@
 //! off, broadside also at g.
 
 mod common;
-use fiberflow_core::coupling::DragLaw;
-use fiberflow_core::fibers::{FiberMaterial, StretchStiffness};
+mod common_coupling;
+use fiberflow_core::fibers::FiberMaterial;
 use fiberflow_core::grid::GridDims;
 use fiberflow_core::{SimParams, Simulation};
-use std::f64::consts::PI;
 
 const RHO: f64 = 1000.0;
 const RHO_F: f64 = 500.0;
@@ -32,16 +31,8 @@ fn first_step_acceleration(dir: [f32; 3], added_mass: Option<bool>) -> f64 {
     p.blowup_factor = 0.0;
     let mut sim = Simulation::new(p).unwrap();
     let mat = FiberMaterial {
-        linear_density: (RHO_F * PI * A * A) as f32,
-        radius: A as f32,
-        stretch: StretchStiffness::AxialRigidity(1e3),
-        bending_stiffness: 1e-4,
-        drag: DragLaw::Cylinder {
-            normal_cd: None,
-            tangential_cd: None,
-        },
         added_mass,
-        ..Default::default()
+        ..common_coupling::cylinder_rod(RHO_F, A, 1e3, 1e-4)
     };
     let root = [0.08 - 0.04 * dir[0], 0.08 - 0.04 * dir[1], 0.08 - 0.04 * dir[2]];
     sim.state.fibers.add_straight(root, dir, 0.08, 17, mat).unwrap();

@@ -12,13 +12,12 @@
 //!   and fluid + fiber momentum is conserved to 1e-6 of the initial momentum per step.
 
 mod common;
+mod common_coupling;
 use fiberflow_core::coupling::{couple, interpolate, DragLaw, Kernel};
 use fiberflow_core::fibers::added_mass::momentum_with_added_mass;
 use fiberflow_core::fibers::forces::{compute_forces, FiberEnvironment};
-use fiberflow_core::fibers::{FiberMaterial, FiberWorkspace, StretchStiffness};
-use fiberflow_core::fluid::AdvectionScheme;
-use fiberflow_core::grid::GridDims;
-use fiberflow_core::{SimParams, Simulation};
+use fiberflow_core::fibers::FiberWorkspace;
+use fiberflow_core::Simulation;
 
 const DT: f32 = 0.02;
 const V0: f32 = 0.04;
@@ -26,25 +25,11 @@ const V0: f32 = 0.04;
 fn dense_fiber(drag: DragLaw, shared: bool, kernel: Kernel) -> Simulation {
     let n = 24;
     let dx = 1.0 / n as f32;
-    let mut p = SimParams::new(GridDims::new(n, n, n, dx));
-    p.boundaries = common::periodic_all();
-    p.fluid.density = 1.0;
-    p.fluid.viscosity = 1e-3;
+    let mut p = common_coupling::stokes_box(n, dx);
     p.fluid.pressure.tolerance = 1e-7;
-    p.fluid.viscosity_solver.tolerance = 1e-8;
-    // Stokes flow: the semi-Lagrangian advection does not conserve momentum to 1e-6.
-    p.fluid.advection = AdvectionScheme::None;
     p.coupling.shared_fluid_mass = shared;
     let mut sim = Simulation::new(p).unwrap();
-    let mat = FiberMaterial {
-        linear_density: 1e-3,
-        radius: 1e-3,
-        stretch: StretchStiffness::AxialRigidity(10.0),
-        bending_stiffness: 1e-6,
-        drag,
-        kernel,
-        ..Default::default()
-    };
+    let mat = common_coupling::light_fiber(drag, kernel);
     let fibers = &mut sim.state.fibers;
     let f = fibers
         .add_straight([0.3, 0.45, 0.5], [1.0, 0.1, 0.05], 10.0 * dx, 21, mat)

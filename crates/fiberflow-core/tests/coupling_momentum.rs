@@ -10,34 +10,20 @@
 //!   of the fibers' momentum is handed to the fluid.
 
 mod common;
+mod common_coupling;
 use fiberflow_core::coupling::{couple, DragIntegration, DragLaw, Kernel};
 use fiberflow_core::fibers::forces::{compute_forces, FiberEnvironment};
-use fiberflow_core::fibers::{FiberMaterial, FiberWorkspace, StretchStiffness};
+use fiberflow_core::fibers::FiberWorkspace;
 use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
-use fiberflow_core::fluid::AdvectionScheme;
-use fiberflow_core::grid::GridDims;
-use fiberflow_core::{SimParams, Simulation};
+use fiberflow_core::Simulation;
 
 fn thrown_fibers(kernel: Kernel, drag: DragLaw, integration: DragIntegration) -> (f64, f64, f64) {
-    let mut p = SimParams::new(GridDims::new(12, 12, 12, 1.0 / 12.0));
-    p.boundaries = common::periodic_all();
-    p.fluid.density = 1.0;
-    p.fluid.viscosity = 1e-3;
-    p.fluid.advection = AdvectionScheme::None;
+    let mut p = common_coupling::stokes_box(12, 1.0 / 12.0);
     p.fluid.viscous_time = ViscousTimeScheme::BackwardEuler;
-    p.fluid.viscosity_solver.tolerance = 1e-8;
     p.fluid.pressure.tolerance = 1e-6;
     p.coupling.integration = integration;
     let mut sim = Simulation::new(p).unwrap();
-    let mat = FiberMaterial {
-        linear_density: 1e-3,
-        radius: 1e-3,
-        stretch: StretchStiffness::AxialRigidity(10.0),
-        bending_stiffness: 1e-6,
-        drag,
-        kernel,
-        ..Default::default()
-    };
+    let mat = common_coupling::light_fiber(drag, kernel);
     let fibers = &mut sim.state.fibers;
     let throws = [
         ([0.2f32, 0.3, 0.4], [1.0f32, 0.2, 0.0], [0.5f32, 0.1, -0.2]),

@@ -17,6 +17,7 @@
 //! (`coupling::self_induced`) the rod falls 28% and 40% too fast.
 
 mod common;
+mod common_coupling;
 use fiberflow_core::coupling::{CouplingMode, DragIntegration, DragLaw};
 use fiberflow_core::fibers::{FiberMaterial, StretchStiffness};
 use fiberflow_core::fluid::AdvectionScheme;
@@ -142,17 +143,7 @@ fn settle_two_way(re: f64, dx: f64, lx: f64) -> f64 {
     let mut sim = Simulation::new(p).unwrap();
     let n = (2.0 * SPAN / dx).round() as usize;
     let spacing = SPAN / n as f64;
-    let mat = FiberMaterial {
-        linear_density: (rho_f * PI * AR * AR) as f32,
-        radius: AR as f32,
-        stretch: StretchStiffness::AxialRigidity(1e4),
-        bending_stiffness: 1e-3,
-        drag: DragLaw::Cylinder {
-            normal_cd: None,
-            tangential_cd: None,
-        },
-        ..Default::default()
-    };
+    let mat = common_coupling::cylinder_rod(rho_f, AR, 1e4, 1e-3);
     let length = ((n - 1) as f64 * spacing) as f32;
     let root = [0.0631, (spacing / 2.0) as f32, 0.2041];
     sim.state
