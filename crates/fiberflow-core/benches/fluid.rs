@@ -14,6 +14,7 @@
 use fiberflow_core::fluid::advect::semi_lagrangian::backtrace_from;
 use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
 use fiberflow_core::fluid::{AdvectionScheme, PressureSolver};
+use fiberflow_core::grid::interp::{FaceRow, Interp};
 use fiberflow_core::grid::{face_velocity_row, sample_cubic, MacVelocity, VelocitySampler};
 use fiberflow_core::scenes::{smoke_plume, smoke_plume_dt};
 use fiberflow_core::Simulation;
@@ -153,8 +154,15 @@ fn advection_split(vel: &MacVelocity, fixed: &[Vec<u8>; 3], dt: f32) {
                     let n8 = s[0] / 8 * 8;
                     let o = &mut out[..s[0]];
                     let first = if part == 4 {
-                        let (qa, fx) = (&vel.c[a][base..], &fixed[a][base..]);
-                        sv.backtrace_cubic_row8(&sv, a, j, k, dt, &u1, qa, fx, &mut o[..n8]);
+                        let row = FaceRow {
+                            axis: a,
+                            j,
+                            k,
+                            u1: &u1,
+                            qa: &vel.c[a][base..],
+                            fixed: &fixed[a][base..],
+                        };
+                        sv.backtrace_row8(&sv, &row, dt, Interp::CatmullRom, &mut o[..n8]);
                         n8
                     } else {
                         0

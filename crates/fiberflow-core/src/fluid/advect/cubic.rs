@@ -9,11 +9,10 @@
 //! no new extrema appear and the scheme stays unconditionally stable. At walls the stencil is
 //! clamped to the lattice (the end nodes repeat); on periodic axes it wraps. Rows of faces go
 //! eight at a time through the AVX2 backtrace and sampler where the CPU and the grid allow
-//! ([`VelocitySampler::backtrace_cubic_row8`], bitwise the one-face values).
+//! ([`crate::grid::VelocitySampler::backtrace_row8`], bitwise the one-face values).
 
-use super::semi_lagrangian::backtrace_from;
-use crate::grid::{face_velocity_row, sample_cubic, FaceMasks, MacVelocity, VelocitySampler};
-use rayon::prelude::*;
+use crate::grid::interp::Interp;
+use crate::grid::{FaceMasks, MacVelocity};
 
 /// `out = q` advected through `vel` over `dt` with the clamped cubic, then `post` on each row of
 /// `out` as soon as it is written. Fixed faces copy `q` unchanged.
@@ -26,53 +25,14 @@ pub fn advect_field_then(
     dt: f32,
     post: Option<&super::RowHook<'_>>,
 ) {
-    let dims = vel.dims;
-    let sampler = VelocitySampler::new(vel, periodic);
-    let q_sampler = VelocitySampler::new(q, periodic);
-    for axis in 0..3 {
-        let s = dims.face_shape(axis);
-        let qa = &q.c[axis];
-        let fixed = &masks.fixed[axis];
-        out.c[axis]
-            .par_chunks_mut(s[0])
-            .enumerate()
-            .for_each_init(Vec::new, |u1, (row, o)| {
-                let j = row % s[1];
-                let k = row / s[1];
-                let base = row * s[0];
-                face_velocity_row(vel, axis, j, k, periodic, u1);
-                let n8 = o.len() / 8 * 8;
-                let done = sampler.backtrace_cubic_row8(
-                    &q_sampler,
-                    axis,
-                    j,
-                    k,
-                    dt,
-                    u1,
-                    &qa[base..],
-                    &fixed[base..],
-                    &mut o[..n8],
-                );
-                let first = if done { n8 } else { 0 };
-                for i in first..o.len() {
-                    o[i] = if fixed[base + i] != 0 {
-                        qa[base + i]
-                    } else {
-                        let x = dims.face_pos(axis, i, j, k);
-                        sample_cubic(qa, &dims, axis, backtrace_from(&sampler, x, u1[i], dt), periodic)
-                    };
-                }
-                if let Some(post) = post {
-                    post(axis, row, o);
-                }
-            });
-    }
+    super::semi_lagrangian::advect_rows(vel, q, out, masks, periodic, dt, post, Interp::CatmullRom);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::{CellFlags, DomainBoundaries, GridDims};
+    use crate::fluid::advect::semi_lagrangian::backtrace_from;
+    use crate::grid::{face_velocity_row, sample_cubic, CellFlags, DomainBoundaries, GridDims, VelocitySampler};
 
     /// The eight-lane rows against the one-face path, face by face and bitwise, on a swirl strong
     /// enough to carry departure points across cells, onto the clamped walls and into every load

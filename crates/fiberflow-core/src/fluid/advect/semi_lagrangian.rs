@@ -3,7 +3,8 @@
 //! `x* = x − dt·u(x − ½dt·u(x))`. Trilinear sampling never creates new extrema, so the scheme is
 //! stable at any time step; its error is first order with numerical diffusion ∝ dx.
 
-use crate::grid::{face_velocity_row, FaceMasks, MacVelocity, VelocitySampler};
+use crate::grid::interp::{FaceRow, Interp};
+use crate::grid::{face_velocity_row, sample_cubic, FaceMasks, MacVelocity, VelocitySampler};
 use rayon::prelude::*;
 
 /// RK2 backtrace of point `x` through the sampled velocity over `dt` (negative `dt` traces
@@ -57,6 +58,24 @@ pub fn advect_field_then(
     dt: f32,
     post: Option<&super::RowHook<'_>>,
 ) {
+    advect_rows(vel, q, out, masks, periodic, dt, post, Interp::Trilinear);
+}
+
+/// `out = q` advected through `vel` over `dt`, row by row, `q` sampled at the departure points
+/// with `interp`, then `post` on each row of `out` as soon as it is written. Fixed faces copy `q`
+/// unchanged. Eight faces at a time where the CPU and the grid allow
+/// ([`VelocitySampler::backtrace_row8`], bitwise the one-face values), the rest one by one.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn advect_rows(
+    vel: &MacVelocity,
+    q: &MacVelocity,
+    out: &mut MacVelocity,
+    masks: &FaceMasks,
+    periodic: [bool; 3],
+    dt: f32,
+    post: Option<&super::RowHook<'_>>,
+    interp: Interp,
+) {
     let dims = vel.dims;
     let sampler = VelocitySampler::new(vel, periodic);
     let q_sampler = VelocitySampler::new(q, periodic);
@@ -67,48 +86,36 @@ pub fn advect_field_then(
         out.c[axis]
             .par_chunks_mut(s[0])
             .enumerate()
-            .for_each_init(Vec::new, |u1, (row, o)| {
-                let j = row % s[1];
-                let k = row / s[1];
-                let base = row * s[0];
+            .for_each_init(Vec::new, |u1, (r, o)| {
+                let (j, k, base) = (r % s[1], r / s[1], r * s[0]);
                 face_velocity_row(vel, axis, j, k, periodic, u1);
-                // Eight faces at a time (`sample8`/`component8`: the values of the one-face path,
-                // bitwise), the rest one by one; fixed faces keep `q`.
-                let n8 = o.len() / 8 * 8;
-                let done = sampler.backtrace_row8(
-                    &q_sampler,
+                let row = FaceRow {
                     axis,
                     j,
                     k,
-                    dt,
                     u1,
-                    &qa[base..],
-                    &fixed[base..],
-                    &mut o[..n8],
-                );
-                if !done {
-                    for i0 in (0..n8).step_by(8) {
-                        let x: [[f32; 3]; 8] = std::array::from_fn(|l| dims.face_pos(axis, i0 + l, j, k));
-                        let xm: [[f32; 3]; 8] = std::array::from_fn(|l| midpoint(x[l], u1[i0 + l], dt));
-                        let u2 = sampler.sample8(&xm);
-                        let xb: [[f32; 3]; 8] = std::array::from_fn(|l| step_back(x[l], u2[l], dt));
-                        let vals = q_sampler.component8(axis, &xb);
-                        for l in 0..8 {
-                            let f = base + i0 + l;
-                            o[i0 + l] = if fixed[f] != 0 { qa[f] } else { vals[l] };
-                        }
-                    }
-                }
-                for i in n8..o.len() {
+                    qa: &qa[base..],
+                    fixed: &fixed[base..],
+                };
+                let n8 = o.len() / 8 * 8;
+                let first = if sampler.backtrace_row8(&q_sampler, &row, dt, interp, &mut o[..n8]) {
+                    n8
+                } else {
+                    0
+                };
+                for i in first..o.len() {
                     o[i] = if fixed[base + i] != 0 {
                         qa[base + i]
                     } else {
-                        let x = dims.face_pos(axis, i, j, k);
-                        q_sampler.component(axis, backtrace_from(&sampler, x, u1[i], dt))
+                        let xb = backtrace_from(&sampler, dims.face_pos(axis, i, j, k), u1[i], dt);
+                        match interp {
+                            Interp::Trilinear => q_sampler.component(axis, xb),
+                            Interp::CatmullRom => sample_cubic(qa, &dims, axis, xb, periodic),
+                        }
                     };
                 }
                 if let Some(post) = post {
-                    post(axis, row, o);
+                    post(axis, r, o);
                 }
             });
     }

@@ -5,7 +5,7 @@
 #![cfg(target_arch = "x86_64")]
 
 use super::catmull_rom_avx2::cubic8_soa;
-use super::{Interp, VelocitySampler};
+use super::{FaceRow, Interp, VelocitySampler};
 
 impl VelocitySampler<'_> {
     /// Face and cell-centre `(index, fraction)` vectors of eight points (`x[b]`: their
@@ -151,12 +151,26 @@ impl VelocitySampler<'_> {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn lanes8(p: &[[f32; 3]]) -> [std::arch::x86_64::__m256; 3] {
-    use std::arch::x86_64::_mm256_setr_ps;
-    let p = &p[..8];
-    std::array::from_fn(|b| _mm256_setr_ps(p[0][b], p[1][b], p[2][b], p[3][b], p[4][b], p[5][b], p[6][b], p[7][b]))
+    use std::arch::x86_64::*;
+    let f = p[..8].as_ptr() as *const f32;
+    // The 24 values x0 y0 z0 x1 … z7 as three vectors; coordinate b of point l sits in vector
+    // (3l + b) / 8. Two blends gather each coordinate's eight values into one vector (lane
+    // order scrambled), one permutation puts them in point order.
+    let (m0, m1, m2) = (_mm256_loadu_ps(f), _mm256_loadu_ps(f.add(8)), _mm256_loadu_ps(f.add(16)));
+    let x = _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(m0, m1), m2);
+    let y = _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(m0, m1), m2);
+    let z = _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(m0, m1), m2);
+    [
+        _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5)),
+        _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6)),
+        _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7)),
+    ]
 }
 
-/// [`tri`] for eight lanes: gathers of `f` at `base` + the corner strides, lerps in lane order.
+/// [`tri`] for eight lanes: the corners of `f` at `base` + the corner strides, lerps in lane
+/// order. Where the eight bases are consecutive (`base[l] = base[0] + l`, eight neighbouring
+/// points in one x-row of cells, the common case of a backtrace), each row of corners is two
+/// unaligned loads; otherwise gathers. The loaded values, and so the results, are the same.
 ///
 /// # Safety
 /// The CPU must support AVX2 and every corner index must lie inside `f`.
@@ -172,6 +186,15 @@ pub(super) unsafe fn tri8(
     use std::arch::x86_64::*;
     let p = f.as_ptr();
     let lerp = |a: __m256, b: __m256, t: __m256| _mm256_add_ps(a, _mm256_mul_ps(t, _mm256_sub_ps(b, a)));
+    let b0 = _mm256_broadcastd_epi32(_mm256_castsi256_si128(base));
+    let steps = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    if _mm256_movemask_epi8(_mm256_cmpeq_epi32(base, _mm256_add_epi32(b0, steps))) == -1 {
+        let r0 = p.add(_mm256_cvtsi256_si32(base) as usize);
+        let x_lerp = |off: usize| lerp(_mm256_loadu_ps(r0.add(off)), _mm256_loadu_ps(r0.add(off + 1)), t[0]);
+        let y0 = lerp(x_lerp(0), x_lerp(sx), t[1]);
+        let y1 = lerp(x_lerp(sxy), x_lerp(sxy + sx), t[1]);
+        return lerp(y0, y1, t[2]);
+    }
     // The two x-neighbours `f[q]`, `f[q + 1]` of each lane in one 8-byte gather element (half the
     // gathered elements of two 4-byte gathers), then split into the lower and upper values.
     let pairs = |off: usize| {
@@ -196,65 +219,111 @@ pub(super) unsafe fn tri8(
     lerp(y0, y1, t[2])
 }
 
-/// [`VelocitySampler::backtrace_row8`] (trilinear) or [`VelocitySampler::backtrace_cubic_row8`]
-/// (clamped Catmull–Rom) with AVX2, the coordinates in lanes throughout.
+/// The face centres of one row of a face component, eight at a time: `GridDims::face_pos` in
+/// lanes, `(index + ½)·dx` along each axis less `½dx` along the component's own.
+struct RowCentres {
+    axis: usize,
+    dx: f32,
+    y: std::arch::x86_64::__m256,
+    z: std::arch::x86_64::__m256,
+}
+
+impl RowCentres {
+    /// Row `(j, k)` of component `axis`.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn new(axis: usize, j: usize, k: usize, dx: f32) -> Self {
+        use std::arch::x86_64::_mm256_set1_ps;
+        let coord = |idx: usize, b: usize| {
+            let c = (idx as f32 + 0.5) * dx;
+            if b == axis {
+                c - 0.5 * dx
+            } else {
+                c
+            }
+        };
+        Self {
+            axis,
+            dx,
+            y: _mm256_set1_ps(coord(j, 1)),
+            z: _mm256_set1_ps(coord(k, 2)),
+        }
+    }
+
+    /// The centres of faces `i0 .. i0 + 8`.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn at(&self, i0: usize) -> [std::arch::x86_64::__m256; 3] {
+        use std::arch::x86_64::*;
+        let splat = _mm256_set1_ps;
+        let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+        let mut xs = _mm256_mul_ps(
+            _mm256_add_ps(_mm256_add_ps(splat(i0 as f32), lanes), splat(0.5)),
+            splat(self.dx),
+        );
+        if self.axis == 0 {
+            xs = _mm256_sub_ps(xs, splat(0.5 * self.dx));
+        }
+        [xs, self.y, self.z]
+    }
+}
+
+/// The RK2 departure points `x − dt·u(x − ½dt·u1)` of eight points `x` through `vel` (`u1` the
+/// velocity at `x`): the midpoint `x − (½dt)·u1`, then `x − dt·u2`, as the one-point backtrace.
+///
+/// # Safety
+/// The CPU must support AVX2 and `vel` must report [`VelocitySampler::simd8`].
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn departure8(
+    vel: &VelocitySampler,
+    x: [std::arch::x86_64::__m256; 3],
+    u1: [std::arch::x86_64::__m256; 3],
+    dt: f32,
+) -> [std::arch::x86_64::__m256; 3] {
+    use std::arch::x86_64::*;
+    let (half_dt, dtv) = (_mm256_set1_ps(0.5 * dt), _mm256_set1_ps(dt));
+    let xm: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(half_dt, u1[b])));
+    let u2 = vel.sample8_soa(xm);
+    std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(dtv, u2[b])))
+}
+
+/// [`VelocitySampler::backtrace_row8`] (trilinear or clamped Catmull–Rom) with AVX2, the
+/// coordinates in lanes throughout.
 ///
 /// # Safety
 /// The CPU must support AVX2 and both samplers must report [`VelocitySampler::simd8`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn backtrace_row8_avx2(
     vel: &VelocitySampler,
     q: &VelocitySampler,
-    axis: usize,
-    j: usize,
-    k: usize,
+    row: &FaceRow,
     dt: f32,
-    u1: &[[f32; 3]],
-    qa: &[f32],
-    fixed: &[u8],
-    out: &mut [f32],
     interp: Interp,
+    out: &mut [f32],
 ) {
     use std::arch::x86_64::*;
-    let dx = vel.dx();
-    let splat = _mm256_set1_ps;
-    // face_pos: ((index + 0.5)·dx), minus 0.5·dx along `axis`.
-    let row_coord = |idx: usize, b: usize| {
-        let c = (idx as f32 + 0.5) * dx;
-        if b == axis {
-            c - 0.5 * dx
-        } else {
-            c
-        }
-    };
-    let (y, z) = (splat(row_coord(j, 1)), splat(row_coord(k, 2)));
-    let (half_dt, dtv) = (splat(0.5 * dt), splat(dt));
-    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let FaceRow { axis, j, k, u1, qa, fixed } = *row;
+    let centres = RowCentres::new(axis, j, k, vel.dx());
     for i0 in (0..out.len()).step_by(8) {
-        let mut xs = _mm256_mul_ps(
-            _mm256_add_ps(_mm256_add_ps(splat(i0 as f32), lanes), splat(0.5)),
-            splat(dx),
-        );
-        if axis == 0 {
-            xs = _mm256_sub_ps(xs, splat(0.5 * dx));
-        }
-        let x = [xs, y, z];
-        let u = lanes8(&u1[i0..i0 + 8]);
-        // midpoint: x − (½dt)·u1; departure point: x − dt·u2.
-        let xm: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(half_dt, u[b])));
-        let u2 = vel.sample8_soa(xm);
-        let xb: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(dtv, u2[b])));
+        let xb = departure8(vel, centres.at(i0), lanes8(&u1[i0..i0 + 8]), dt);
         let vals = match interp {
             Interp::Trilinear => q.component8_soa(axis, xb),
             Interp::CatmullRom => cubic8_soa(q, axis, xb),
         };
-        let mut v = [0.0f32; 8];
-        _mm256_storeu_ps(v.as_mut_ptr(), vals);
-        for l in 0..8 {
-            let f = i0 + l;
-            out[f] = if fixed[f] != 0 { qa[f] } else { v[l] };
+        let o = &mut out[i0..i0 + 8];
+        _mm256_storeu_ps(o.as_mut_ptr(), vals);
+        for (l, &fx) in fixed[i0..i0 + 8].iter().enumerate() {
+            if fx != 0 {
+                o[l] = qa[i0 + l];
+            }
         }
     }
 }
@@ -278,37 +347,16 @@ pub(super) unsafe fn departure_stencils_row8_avx2(
     out: &mut [[f32; 4]],
 ) {
     use std::arch::x86_64::*;
-    let dx = vel.dx();
     let splat = _mm256_set1_ps;
-    let row_coord = |idx: usize, b: usize| {
-        let c = (idx as f32 + 0.5) * dx;
-        if b == axis {
-            c - 0.5 * dx
-        } else {
-            c
-        }
-    };
-    let (y, z) = (splat(row_coord(j, 1)), splat(row_coord(k, 2)));
-    let (half_dt, dtv) = (splat(0.5 * dt), splat(dt));
-    let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
+    let centres = RowCentres::new(axis, j, k, vel.dx());
     let [n0, n1, _] = old.n;
     let sx = n0 + usize::from(axis == 0);
     let sxy = sx * (n1 + usize::from(axis == 1));
     let corners = [0, 1, sx, sx + 1, sxy, sxy + 1, sxy + sx, sxy + sx + 1];
     let (f_old, f_phi) = (old.vel.c[axis].as_ptr(), phi.as_ptr());
     for i0 in (0..out.len()).step_by(8) {
-        let mut xs = _mm256_mul_ps(
-            _mm256_add_ps(_mm256_add_ps(splat(i0 as f32), lanes), splat(0.5)),
-            splat(dx),
-        );
-        if axis == 0 {
-            xs = _mm256_sub_ps(xs, splat(0.5 * dx));
-        }
-        let x = [xs, y, z];
-        let u = vel.sample8_soa(x);
-        let xm: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(half_dt, u[b])));
-        let u2 = vel.sample8_soa(xm);
-        let xb: [__m256; 3] = std::array::from_fn(|b| _mm256_sub_ps(x[b], _mm256_mul_ps(dtv, u2[b])));
+        let x = centres.at(i0);
+        let xb = departure8(vel, x, vel.sample8_soa(x), dt);
         // `trilinear_stencil` at xb: the corners in its order, weights (wi·wj)·wk.
         let (fi, ft, ci, ct) = old.coords8(xb);
         let pick = |b: usize| if b == axis { (fi[b], ft[b]) } else { (ci[b], ct[b]) };

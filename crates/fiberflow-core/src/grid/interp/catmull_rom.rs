@@ -11,10 +11,9 @@
 //!
 //! The minima, maxima and the clamp are written as comparisons and selects, so every operation
 //! and its order are defined exactly: the eight-lane AVX2 path of
-//! [`VelocitySampler::backtrace_cubic_row8`] performs the same ones and gives the same values,
-//! bitwise.
+//! [`super::VelocitySampler::backtrace_row8`] with [`super::Interp::CatmullRom`] performs the
+//! same ones and gives the same values, bitwise.
 
-use super::VelocitySampler;
 use crate::grid::GridDims;
 
 /// The Catmull–Rom weights of the four nodes around fraction `t ∈ [0, 1]`.
@@ -111,42 +110,6 @@ pub fn sample_cubic(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], 
         sum += ax[2].1[c] * plane;
     }
     clamp_to_range(sum, lo, hi)
-}
-
-impl VelocitySampler<'_> {
-    /// The first `out.len()` (a multiple of 8) faces of row `(j, k)` of component `axis` advected
-    /// semi-Lagrangian through this field over `dt` with the clamped Catmull–Rom cubic: each
-    /// face's RK2 backtrace `x − dt·u(x − ½dt·u1)` (`u1` the row's face-centre velocities), then
-    /// [`sample_cubic`] of component `axis` of `q` there; fixed faces (`fixed`) keep `qa`
-    /// (`qa`/`fixed` start at the row's first face). Eight faces at a time with AVX2, the same
-    /// values as the one-face path, bitwise. Returns false, `out` untouched, where the CPU or
-    /// either sampler's layout does not allow it ([`Self::simd8`]).
-    #[allow(clippy::too_many_arguments)]
-    pub fn backtrace_cubic_row8(
-        &self,
-        q: &VelocitySampler,
-        axis: usize,
-        j: usize,
-        k: usize,
-        dt: f32,
-        u1: &[[f32; 3]],
-        qa: &[f32],
-        fixed: &[u8],
-        out: &mut [f32],
-    ) -> bool {
-        assert_eq!(out.len() % 8, 0, "backtrace_cubic_row8: a multiple of eight faces");
-        #[cfg(target_arch = "x86_64")]
-        if self.simd8() && q.simd8() && u1.len() >= out.len() && qa.len() >= out.len() && fixed.len() >= out.len() {
-            // SAFETY: `simd8` says AVX2 is there and both samplers take the lean layout (no
-            // periodic axis, ≥ 2 cells per axis, component lengths checked); the row slices
-            // cover `out`.
-            unsafe {
-                super::avx2::backtrace_row8_avx2(self, q, axis, j, k, dt, u1, qa, fixed, out, super::Interp::CatmullRom)
-            };
-            return true;
-        }
-        false
-    }
 }
 
 #[cfg(test)]

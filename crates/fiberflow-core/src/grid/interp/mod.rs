@@ -20,11 +20,32 @@ use super::mac::{GridDims, MacVelocity};
 #[cfg(target_arch = "x86_64")]
 use avx2::backtrace_row8_avx2;
 
-/// The interpolation of the advected field in the eight-lane backtrace rows.
-#[derive(Clone, Copy)]
-enum Interp {
+/// How a semi-Lagrangian row samples the advected field at its departure points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interp {
+    /// Trilinear ([`VelocitySampler::component`]).
     Trilinear,
+    /// Clamped Catmull–Rom ([`sample_cubic`]).
     CatmullRom,
+}
+
+/// One x-row of faces of component `axis` at `(j, k)`, as a semi-Lagrangian row reads it: the
+/// face-centre velocities `u1` (the backtrace's first RK stage), the advected component `qa` and
+/// the fixed-face marks `fixed`, each from the row's first face.
+#[derive(Clone, Copy)]
+pub struct FaceRow<'a> {
+    /// Component (0, 1, 2 for u, v, w).
+    pub axis: usize,
+    /// Row index along y.
+    pub j: usize,
+    /// Row index along z.
+    pub k: usize,
+    /// Velocity (m/s) at each face centre of the row.
+    pub u1: &'a [[f32; 3]],
+    /// The advected field's component `axis` from the row's first face.
+    pub qa: &'a [f32],
+    /// Non-zero where a face is fixed (it keeps `qa`).
+    pub fixed: &'a [u8],
 }
 
 /// Eight `(flat face index, weight)` pairs; weights are non-negative and sum to 1.
@@ -256,33 +277,22 @@ impl<'a> VelocitySampler<'a> {
         cfg!(target_arch = "x86_64") && self.fast && self.avx2
     }
 
-    /// The first `out.len()` (a multiple of 8) faces of row `(j, k)` of component `axis` advected
-    /// semi-Lagrangian through this field over `dt`: each face's RK2 backtrace
-    /// `x − dt·u(x − ½dt·u1)` (`u1` the row's face-centre velocities), then component `axis` of
-    /// `q` sampled there; fixed faces (`fixed`) keep `qa` (`qa`/`fixed` start at the row's first
-    /// face). Eight faces at a time with AVX2, the same operations as the one-face path
-    /// (`face_pos`, midpoint, departure point, no fused multiply–adds), so the same values,
-    /// bitwise. Returns false, `out` untouched, where the CPU or either sampler's layout does not
-    /// allow it ([`Self::simd8`]).
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn backtrace_row8(
-        &self,
-        q: &VelocitySampler,
-        axis: usize,
-        j: usize,
-        k: usize,
-        dt: f32,
-        u1: &[[f32; 3]],
-        qa: &[f32],
-        fixed: &[u8],
-        out: &mut [f32],
-    ) -> bool {
-        debug_assert_eq!(out.len() % 8, 0);
+    /// The first `out.len()` (a multiple of 8) faces of `row` advected semi-Lagrangian through
+    /// this field over `dt`: each face's RK2 backtrace `x − dt·u(x − ½dt·u1)`, then component
+    /// `row.axis` of `q` sampled there with `interp`; fixed faces keep `row.qa`. Eight faces at a
+    /// time with AVX2, the same operations as the one-face path (`face_pos`, midpoint, departure
+    /// point, the sampler; no fused multiply–adds), so the same values, bitwise. Returns false,
+    /// `out` untouched, where the CPU or either sampler's layout does not allow it
+    /// ([`Self::simd8`]).
+    pub fn backtrace_row8(&self, q: &VelocitySampler, row: &FaceRow, dt: f32, interp: Interp, out: &mut [f32]) -> bool {
+        assert_eq!(out.len() % 8, 0, "backtrace_row8: a multiple of eight faces");
+        let n = out.len();
         #[cfg(target_arch = "x86_64")]
-        if self.simd8() && q.simd8() && u1.len() >= out.len() && qa.len() >= out.len() && fixed.len() >= out.len() {
-            // SAFETY: `simd8` says AVX2 is there and both samplers take the lean layout; the row
-            // slices cover `out`.
-            unsafe { backtrace_row8_avx2(self, q, axis, j, k, dt, u1, qa, fixed, out, Interp::Trilinear) };
+        if self.simd8() && q.simd8() && row.u1.len() >= n && row.qa.len() >= n && row.fixed.len() >= n {
+            // SAFETY: `simd8` says AVX2 is there and both samplers take the lean layout (no
+            // periodic axis, ≥ 2 cells per axis, component lengths checked); the row slices
+            // cover `out`.
+            unsafe { backtrace_row8_avx2(self, q, row, dt, interp, out) };
             return true;
         }
         false
@@ -592,8 +602,15 @@ mod tests {
             seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
             (seed >> 8) as f32 / (1u32 << 24) as f32 * 1.2 - 0.1
         };
-        for round in 0..50 {
-            let mut pts: [[f32; 3]; 8] = std::array::from_fn(|_| [next(), next(), next()]);
+        // Rounds 50 on: eight points one cell apart along x (the corners of a row loaded as
+        // consecutive values where they stay off the clamped ends, gathered where they reach them).
+        for round in 0..70 {
+            let mut pts: [[f32; 3]; 8] = if round < 50 {
+                std::array::from_fn(|_| [next(), next(), next()])
+            } else {
+                let (x0, y, z) = (0.01 * (round - 50) as f32 - 0.03, next(), next());
+                std::array::from_fn(|l| [x0 + 0.1 * l as f32, y, z])
+            };
             if round == 0 {
                 pts[3] = [f32::NAN, 0.2, f32::INFINITY];
                 pts[5] = [0.9, 0.7, 0.6]; // the far corner
