@@ -11,8 +11,11 @@
 //! (the latter checked from 16³ to 32³, where it is cheap).
 use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
 use fiberflow_core::fluid::AdvectionScheme;
+use fiberflow_core::grid::MacVelocity;
 use fiberflow_core::scenes::{beltrami_flow, beltrami_velocity, BELTRAMI_NU};
 use fiberflow_core::Simulation;
+
+mod common;
 
 /// Peak speed of the initial field: |u|² = 3 + 2(sin z cos y + sin x cos z + sin y cos x) ≤ 9.
 const PEAK: f64 = 3.0;
@@ -20,6 +23,12 @@ const PEAK: f64 = 3.0;
 /// (rms, max) error relative to the peak speed at 50% energy decay on an n³ grid, with the time
 /// step of CFL 0.5 divided by `refine`.
 fn beltrami_error(n: usize, refine: usize, scheme: AdvectionScheme, visc: ViscousTimeScheme) -> (f64, f64) {
+    let (e, _) = beltrami_run(n, refine, scheme, visc);
+    e
+}
+
+/// [`beltrami_error`] and the final velocity.
+fn beltrami_run(n: usize, refine: usize, scheme: AdvectionScheme, visc: ViscousTimeScheme) -> ((f64, f64), MacVelocity) {
     let mut p = beltrami_flow(n);
     p.fluid.advection = scheme;
     p.fluid.viscous_time = visc;
@@ -56,7 +65,48 @@ fn beltrami_error(n: usize, refine: usize, scheme: AdvectionScheme, visc: Viscou
         100.0 * rms,
         100.0 * max
     );
-    (rms, max)
+    ((rms, max), sim.state.fluid.vel)
+}
+
+/// RMS difference of two velocity fields relative to the peak speed.
+fn rms_difference(a: &MacVelocity, b: &MacVelocity) -> f64 {
+    common::rms_difference(a, b, PEAK)
+}
+
+/// Error against the exact field, and difference between successive halvings, for the time step
+/// of CFL 0.5 halved twice on an n³ grid.
+fn halvings(n: usize, scheme: AdvectionScheme) -> (Vec<f64>, Vec<f64>) {
+    let runs: Vec<_> = [1, 2, 4]
+        .iter()
+        .map(|&r| beltrami_run(n, r, scheme, ViscousTimeScheme::CrankNicolson))
+        .collect();
+    let errors: Vec<f64> = runs.iter().map(|((rms, _), _)| *rms).collect();
+    let diffs: Vec<f64> = runs.windows(2).map(|w| rms_difference(&w[0].1, &w[1].1)).collect();
+    let list = |v: &[f64]| v.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>().join(", ");
+    let ratio = |v: &[f64]| v.windows(2).map(|w| format!("{:.2}", w[0] / w[1])).collect::<Vec<_>>().join(", ");
+    println!(
+        "{scheme:?} {n}³, dt, dt/2, dt/4: errors {} (falls {}×), |u(dt) − u(dt/2)| {} (falls {}×)",
+        list(&errors),
+        ratio(&errors),
+        list(&diffs),
+        ratio(&diffs)
+    );
+    (errors, diffs)
+}
+
+/// The time step alone refined (dt of CFL 0.5 halved twice) for the second-order schemes at 32³,
+/// about 6 min on 2 cores:
+/// `cargo test --release -p fiberflow-core --test beltrami_flow -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn halving_the_time_step_at_32() {
+    for scheme in [
+        AdvectionScheme::SemiLagrangianCubic,
+        AdvectionScheme::MacCormack,
+        AdvectionScheme::Bfecc,
+    ] {
+        halvings(32, scheme);
+    }
 }
 
 #[test]

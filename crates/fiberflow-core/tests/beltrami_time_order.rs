@@ -18,6 +18,8 @@ use fiberflow_core::grid::MacVelocity;
 use fiberflow_core::scenes::{beltrami_flow, beltrami_velocity};
 use fiberflow_core::Simulation;
 
+mod common;
+
 /// Peak speed of the field (m/s).
 const PEAK: f64 = 3.0;
 
@@ -44,14 +46,7 @@ fn cfl_half_steps(n: usize, t_end: f64) -> usize {
 
 /// RMS difference of two velocity fields relative to the peak speed.
 fn rms_difference(a: &MacVelocity, b: &MacVelocity) -> f64 {
-    let (mut sq, mut count) = (0.0f64, 0usize);
-    for c in 0..3 {
-        for (x, y) in a.c[c].iter().zip(&b.c[c]) {
-            sq += ((x - y) as f64).powi(2);
-            count += 1;
-        }
-    }
-    (sq / count as f64).sqrt() / PEAK
+    common::rms_difference(a, b, PEAK)
 }
 
 /// The numbers in scientific notation.

@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
-use fiberflow_core::grid::{Boundary, DomainBoundaries, Face};
+use fiberflow_core::grid::{Boundary, DomainBoundaries, Face, MacVelocity};
 
 pub mod contact;
 
@@ -22,4 +22,16 @@ pub fn read_csv(text: &str) -> Vec<Vec<f64>> {
             v.ok()
         })
         .collect()
+}
+
+/// RMS difference of two velocity fields over every face, relative to `peak` (m/s).
+pub fn rms_difference(a: &MacVelocity, b: &MacVelocity, peak: f64) -> f64 {
+    let (mut sq, mut count) = (0.0f64, 0usize);
+    for c in 0..3 {
+        for (x, y) in a.c[c].iter().zip(&b.c[c]) {
+            sq += ((x - y) as f64).powi(2);
+            count += 1;
+        }
+    }
+    (sq / count as f64).sqrt() / peak
 }

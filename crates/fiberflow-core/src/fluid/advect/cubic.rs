@@ -9,30 +9,15 @@
 //! no new extrema appear and the scheme stays unconditionally stable. At walls the stencil is
 //! clamped to the lattice (the end nodes repeat); on periodic axes it wraps. Rows of faces go
 //! eight at a time through the AVX2 backtrace and sampler where the CPU and the grid allow
-//! ([`crate::grid::VelocitySampler::backtrace_row8`], bitwise the one-face values).
-
-use crate::grid::interp::Interp;
-use crate::grid::{FaceMasks, MacVelocity};
-
-/// `out = q` advected through `vel` over `dt` with the clamped cubic, then `post` on each row of
-/// `out` as soon as it is written. Fixed faces copy `q` unchanged.
-pub fn advect_field_then(
-    vel: &MacVelocity,
-    q: &MacVelocity,
-    out: &mut MacVelocity,
-    masks: &FaceMasks,
-    periodic: [bool; 3],
-    dt: f32,
-    post: Option<&super::RowHook<'_>>,
-) {
-    super::semi_lagrangian::advect_rows(vel, q, out, masks, periodic, dt, post, Interp::CatmullRom);
-}
+//! ([`crate::grid::VelocitySampler::backtrace_row8`], bitwise the one-face values). The rows are
+//! those of [`super::semi_lagrangian::advect_field_then`] with
+//! [`crate::grid::interp::Interp::CatmullRom`].
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-    use crate::fluid::advect::semi_lagrangian::backtrace_from;
-    use crate::grid::{face_velocity_row, sample_cubic, CellFlags, DomainBoundaries, GridDims, VelocitySampler};
+    use crate::fluid::advect::semi_lagrangian::tests::assert_rows_equal_the_one_face_path;
+    use crate::grid::interp::Interp;
+    use crate::grid::{GridDims, MacVelocity};
 
     /// The eight-lane rows against the one-face path, face by face and bitwise, on a swirl strong
     /// enough to carry departure points across cells, onto the clamped walls and into every load
@@ -40,8 +25,6 @@ mod tests {
     #[test]
     fn eight_faces_at_once_equal_the_one_face_cubic_bitwise() {
         let dims = GridDims::new(19, 13, 11, 0.05);
-        let flags = CellFlags::all_fluid(dims);
-        let masks = FaceMasks::build(&flags, &DomainBoundaries::closed());
         for (strength, dt) in [(2.0f32, 0.04f32), (0.0, 0.04), (0.3, 0.01), (6.0, 0.05)] {
             let mut v = MacVelocity::zeros(dims);
             v.fill_with(|a, p| strength * (7.0 * p[(a + 1) % 3] + a as f32).sin() * (3.0 * p[(a + 2) % 3]).cos());
@@ -60,32 +43,7 @@ mod tests {
                 }
             });
             q.c[1][dims.face(1, 9, 6, 2)] = f32::NAN;
-            let mut out = MacVelocity::zeros(dims);
-            advect_field_then(&v, &q, &mut out, &masks, [false; 3], dt, None);
-            let sv = VelocitySampler::new(&v, [false; 3]);
-            let mut u1 = Vec::new();
-            for axis in 0..3 {
-                let s = dims.face_shape(axis);
-                for k in 0..s[2] {
-                    for j in 0..s[1] {
-                        face_velocity_row(&v, axis, j, k, [false; 3], &mut u1);
-                        for (i, &u) in u1.iter().enumerate() {
-                            let f = dims.face(axis, i, j, k);
-                            let want = if masks.fixed[axis][f] != 0 {
-                                q.c[axis][f]
-                            } else {
-                                let xb = backtrace_from(&sv, dims.face_pos(axis, i, j, k), u, dt);
-                                sample_cubic(&q.c[axis], &dims, axis, xb, [false; 3])
-                            };
-                            assert_eq!(
-                                out.c[axis][f].to_bits(),
-                                want.to_bits(),
-                                "swirl {strength}, axis {axis} face ({i}, {j}, {k})"
-                            );
-                        }
-                    }
-                }
-            }
+            assert_rows_equal_the_one_face_path(&v, &q, dt, Interp::CatmullRom);
         }
     }
 }

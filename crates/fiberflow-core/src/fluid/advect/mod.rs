@@ -22,6 +22,7 @@ pub mod semi_lagrangian;
 
 use super::crank_nicolson::ViscousTimeScheme;
 use crate::error::SimResult;
+use crate::grid::interp::Interp;
 use crate::grid::{FaceMasks, GridDims, MacVelocity};
 use serde::{Deserialize, Serialize};
 
@@ -154,12 +155,12 @@ pub fn advect(
     let phi: &MacVelocity = if source == Source::Workspace { src } else { vel };
     match scheme {
         AdvectionScheme::SemiLagrangian => {
-            semi_lagrangian::advect_field_then(vel, phi, tmp1, masks, periodic, dt, post);
+            semi_lagrangian::advect_field_then(vel, phi, tmp1, masks, periodic, dt, Interp::Trilinear, post);
             std::mem::swap(vel, tmp1);
             return Ok(());
         }
         AdvectionScheme::SemiLagrangianCubic => {
-            cubic::advect_field_then(vel, phi, tmp1, masks, periodic, dt, post);
+            semi_lagrangian::advect_field_then(vel, phi, tmp1, masks, periodic, dt, Interp::CatmullRom, post);
             std::mem::swap(vel, tmp1);
             return Ok(());
         }

@@ -36,7 +36,8 @@ fn step_back(x: [f32; 3], u2: [f32; 3], dt: f32) -> [f32; 3] {
     [x[0] - dt * u2[0], x[1] - dt * u2[1], x[2] - dt * u2[2]]
 }
 
-/// `out = q` advected through `vel` over `dt`. Fixed faces copy `q` unchanged.
+/// `out = q` advected through `vel` over `dt` with trilinear sampling. Fixed faces copy `q`
+/// unchanged.
 pub fn advect_field(
     vel: &MacVelocity,
     q: &MacVelocity,
@@ -45,20 +46,7 @@ pub fn advect_field(
     periodic: [bool; 3],
     dt: f32,
 ) {
-    advect_field_then(vel, q, out, masks, periodic, dt, None);
-}
-
-/// [`advect_field`], then `post` on each row of `out` as soon as it is written.
-pub fn advect_field_then(
-    vel: &MacVelocity,
-    q: &MacVelocity,
-    out: &mut MacVelocity,
-    masks: &FaceMasks,
-    periodic: [bool; 3],
-    dt: f32,
-    post: Option<&super::RowHook<'_>>,
-) {
-    advect_rows(vel, q, out, masks, periodic, dt, post, Interp::Trilinear);
+    advect_field_then(vel, q, out, masks, periodic, dt, Interp::Trilinear, None);
 }
 
 /// `out = q` advected through `vel` over `dt`, row by row, `q` sampled at the departure points
@@ -66,15 +54,15 @@ pub fn advect_field_then(
 /// unchanged. Eight faces at a time where the CPU and the grid allow
 /// ([`VelocitySampler::backtrace_row8`], bitwise the one-face values), the rest one by one.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn advect_rows(
+pub fn advect_field_then(
     vel: &MacVelocity,
     q: &MacVelocity,
     out: &mut MacVelocity,
     masks: &FaceMasks,
     periodic: [bool; 3],
     dt: f32,
-    post: Option<&super::RowHook<'_>>,
     interp: Interp,
+    post: Option<&super::RowHook<'_>>,
 ) {
     let dims = vel.dims;
     let sampler = VelocitySampler::new(vel, periodic);
@@ -122,9 +110,49 @@ pub(super) fn advect_rows(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::grid::{CellFlags, DomainBoundaries, GridDims};
+
+    /// `advect_field_then` of `q` through `v` over `dt` with `interp` against the one-face path
+    /// (face-centre velocity, `backtrace_from`, then `component` or `sample_cubic`), face by face
+    /// and bitwise, on a closed box.
+    pub(crate) fn assert_rows_equal_the_one_face_path(v: &MacVelocity, q: &MacVelocity, dt: f32, interp: Interp) {
+        let dims = v.dims;
+        let masks = FaceMasks::build(&CellFlags::all_fluid(dims), &DomainBoundaries::closed());
+        let mut out = MacVelocity::zeros(dims);
+        advect_field_then(v, q, &mut out, &masks, [false; 3], dt, interp, None);
+        let (sv, sq) = (
+            VelocitySampler::new(v, [false; 3]),
+            VelocitySampler::new(q, [false; 3]),
+        );
+        let mut u1 = Vec::new();
+        for axis in 0..3 {
+            let s = dims.face_shape(axis);
+            for k in 0..s[2] {
+                for j in 0..s[1] {
+                    face_velocity_row(v, axis, j, k, [false; 3], &mut u1);
+                    for (i, &u) in u1.iter().enumerate() {
+                        let f = dims.face(axis, i, j, k);
+                        let want = if masks.fixed[axis][f] != 0 {
+                            q.c[axis][f]
+                        } else {
+                            let xb = backtrace_from(&sv, dims.face_pos(axis, i, j, k), u, dt);
+                            match interp {
+                                Interp::Trilinear => sq.component(axis, xb),
+                                Interp::CatmullRom => sample_cubic(&q.c[axis], &dims, axis, xb, [false; 3]),
+                            }
+                        };
+                        assert_eq!(
+                            out.c[axis][f].to_bits(),
+                            want.to_bits(),
+                            "{interp:?}, dt {dt}, axis {axis} face ({i}, {j}, {k})"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn eight_faces_at_once_equal_the_one_face_backtrace_bitwise() {
@@ -135,36 +163,6 @@ mod tests {
         v.fill_with(|a, p| 2.0 * (7.0 * p[(a + 1) % 3] + a as f32).sin() * (3.0 * p[(a + 2) % 3]).cos());
         let mut q = MacVelocity::zeros(dims);
         q.fill_with(|a, p| p[0] * p[1] - p[2] + a as f32);
-        let flags = CellFlags::all_fluid(dims);
-        let masks = FaceMasks::build(&flags, &DomainBoundaries::closed());
-        let mut out = MacVelocity::zeros(dims);
-        let dt = 0.04;
-        advect_field(&v, &q, &mut out, &masks, [false; 3], dt);
-        let (sv, sq) = (
-            VelocitySampler::new(&v, [false; 3]),
-            VelocitySampler::new(&q, [false; 3]),
-        );
-        let mut u1 = Vec::new();
-        for axis in 0..3 {
-            let s = dims.face_shape(axis);
-            for k in 0..s[2] {
-                for j in 0..s[1] {
-                    face_velocity_row(&v, axis, j, k, [false; 3], &mut u1);
-                    for (i, &u) in u1.iter().enumerate() {
-                        let f = dims.face(axis, i, j, k);
-                        let want = if masks.fixed[axis][f] != 0 {
-                            q.c[axis][f]
-                        } else {
-                            sq.component(axis, backtrace_from(&sv, dims.face_pos(axis, i, j, k), u, dt))
-                        };
-                        assert_eq!(
-                            out.c[axis][f].to_bits(),
-                            want.to_bits(),
-                            "axis {axis} face ({i}, {j}, {k})"
-                        );
-                    }
-                }
-            }
-        }
+        assert_rows_equal_the_one_face_path(&v, &q, 0.04, Interp::Trilinear);
     }
 }
