@@ -28,7 +28,12 @@ fn beltrami_error(n: usize, refine: usize, scheme: AdvectionScheme, visc: Viscou
 }
 
 /// [`beltrami_error`] and the final velocity.
-fn beltrami_run(n: usize, refine: usize, scheme: AdvectionScheme, visc: ViscousTimeScheme) -> ((f64, f64), MacVelocity) {
+fn beltrami_run(
+    n: usize,
+    refine: usize,
+    scheme: AdvectionScheme,
+    visc: ViscousTimeScheme,
+) -> ((f64, f64), MacVelocity) {
     let mut p = beltrami_flow(n);
     p.fluid.advection = scheme;
     p.fluid.viscous_time = visc;
@@ -83,7 +88,12 @@ fn halvings(n: usize, scheme: AdvectionScheme) -> (Vec<f64>, Vec<f64>) {
     let errors: Vec<f64> = runs.iter().map(|((rms, _), _)| *rms).collect();
     let diffs: Vec<f64> = runs.windows(2).map(|w| rms_difference(&w[0].1, &w[1].1)).collect();
     let list = |v: &[f64]| v.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>().join(", ");
-    let ratio = |v: &[f64]| v.windows(2).map(|w| format!("{:.2}", w[0] / w[1])).collect::<Vec<_>>().join(", ");
+    let ratio = |v: &[f64]| {
+        v.windows(2)
+            .map(|w| format!("{:.2}", w[0] / w[1]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     println!(
         "{scheme:?} {n}³, dt, dt/2, dt/4: errors {} (falls {}×), |u(dt) − u(dt/2)| {} (falls {}×)",
         list(&errors),
@@ -94,18 +104,29 @@ fn halvings(n: usize, scheme: AdvectionScheme) -> (Vec<f64>, Vec<f64>) {
     (errors, diffs)
 }
 
-/// The time step alone refined (dt of CFL 0.5 halved twice) for the second-order schemes at 32³,
-/// about 6 min on 2 cores:
+/// The time step alone refined (dt of CFL 0.5 halved twice) on a fixed 32³ grid for the
+/// second-order schemes, about 4 min on 2 cores:
 /// `cargo test --release -p fiberflow-core --test beltrami_flow -- --ignored --nocapture`.
+///
+/// At this grid the errors against the exact field are set by the grid spacing, so they do not
+/// fall with dt. What changes with dt is the semi-Lagrangian interpolation error, whose term in
+/// c|c| (c = u·dt/dx, see `tests/beltrami_time_order.rs`) is O(dx·dt) per unit time: the
+/// differences between successive halvings must fall at first order (about 2×, between 1.6× and
+/// 3×), not at the 4× of a second-order time error.
 #[test]
 #[ignore]
-fn halving_the_time_step_at_32() {
+fn halving_the_time_step_changes_the_semi_lagrangian_results_at_first_order() {
     for scheme in [
         AdvectionScheme::SemiLagrangianCubic,
         AdvectionScheme::MacCormack,
         AdvectionScheme::Bfecc,
     ] {
-        halvings(32, scheme);
+        let (_, d) = halvings(32, scheme);
+        let fall = d[0] / d[1];
+        assert!(
+            (1.6..3.0).contains(&fall),
+            "{scheme:?}: successive differences fall {fall:.2}×"
+        );
     }
 }
 

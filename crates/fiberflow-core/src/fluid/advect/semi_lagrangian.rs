@@ -122,10 +122,7 @@ pub(crate) mod tests {
         let masks = FaceMasks::build(&CellFlags::all_fluid(dims), &DomainBoundaries::closed());
         let mut out = MacVelocity::zeros(dims);
         advect_field_then(v, q, &mut out, &masks, [false; 3], dt, interp, None);
-        let (sv, sq) = (
-            VelocitySampler::new(v, [false; 3]),
-            VelocitySampler::new(q, [false; 3]),
-        );
+        let (sv, sq) = (VelocitySampler::new(v, [false; 3]), VelocitySampler::new(q, [false; 3]));
         let mut u1 = Vec::new();
         for axis in 0..3 {
             let s = dims.face_shape(axis);

@@ -156,7 +156,11 @@ pub(super) unsafe fn lanes8(p: &[[f32; 3]]) -> [std::arch::x86_64::__m256; 3] {
     // The 24 values x0 y0 z0 x1 … z7 as three vectors; coordinate b of point l sits in vector
     // (3l + b) / 8. Two blends gather each coordinate's eight values into one vector (lane
     // order scrambled), one permutation puts them in point order.
-    let (m0, m1, m2) = (_mm256_loadu_ps(f), _mm256_loadu_ps(f.add(8)), _mm256_loadu_ps(f.add(16)));
+    let (m0, m1, m2) = (
+        _mm256_loadu_ps(f),
+        _mm256_loadu_ps(f.add(8)),
+        _mm256_loadu_ps(f.add(16)),
+    );
     let x = _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(m0, m1), m2);
     let y = _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(m0, m1), m2);
     let z = _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(m0, m1), m2);
@@ -310,7 +314,14 @@ pub(super) unsafe fn backtrace_row8_avx2(
     out: &mut [f32],
 ) {
     use std::arch::x86_64::*;
-    let FaceRow { axis, j, k, u1, qa, fixed } = *row;
+    let FaceRow {
+        axis,
+        j,
+        k,
+        u1,
+        qa,
+        fixed,
+    } = *row;
     let centres = RowCentres::new(axis, j, k, vel.dx());
     for i0 in (0..out.len()).step_by(8) {
         let xb = departure8(vel, centres.at(i0), lanes8(&u1[i0..i0 + 8]), dt);
