@@ -8,7 +8,7 @@
 //!   reported exchange cancels to 1e-6 relative, and fluid + fibers keep their total momentum to
 //!   1e-5 relative over 100 steps while the fibers hand a large part of it to the fluid.
 
-use fiberflow_core::coupling::immersed_boundary::{force, ImmersedBoundaryWorkspace};
+use fiberflow_core::coupling::immersed_boundary::{force_with, ImmersedBoundaryWorkspace};
 use fiberflow_core::coupling::{CouplingMethod, CouplingParams};
 use fiberflow_core::fibers::{FiberMaterial, FiberSet};
 use fiberflow_core::fluid::AdvectionScheme;
@@ -76,7 +76,7 @@ fn one_forcing_gives_the_fibers_exactly_the_opposite_of_the_fluid_and_walls() {
         let before = vel.clone();
         let mut impulse = vec![[0.0f32; 3]; fibers.pos.len()];
         let mut ws = ImmersedBoundaryWorkspace::default();
-        let st = force(
+        let st = force_with(
             &fibers,
             &mut impulse,
             &mut vel,
@@ -85,6 +85,7 @@ fn one_forcing_gives_the_fibers_exactly_the_opposite_of_the_fluid_and_walls() {
             &bc,
             &ib(),
             rho,
+            None,
             &mut ws,
         );
         let ex = st.exchanged;

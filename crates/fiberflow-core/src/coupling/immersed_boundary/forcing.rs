@@ -53,6 +53,32 @@ pub(super) fn clear(nodes: &[Peskin4Nodes], dims: &GridDims, axis: usize, field:
     }
 }
 
+/// The points' kernel stencils on the faces, which faces are fixed, and the points' gains: what
+/// every solve for the corrections reads.
+pub struct Stencils<'a> {
+    /// Each point's Peskin 4-point stencil.
+    pub nodes: &'a [Peskin4Nodes],
+    /// The grid.
+    pub dims: &'a GridDims,
+    /// Open and fixed faces.
+    pub masks: &'a FaceMasks,
+    /// Per point and component, the gain of [`gains`].
+    pub gain: Vec<[f32; 3]>,
+}
+
+impl<'a> Stencils<'a> {
+    /// The stencils of `nodes` with their gains, `load` the zeroed scratch fields (left zero).
+    pub fn new(nodes: &'a [Peskin4Nodes], dims: &'a GridDims, masks: &'a FaceMasks, load: &mut [Vec<f32>; 3]) -> Self {
+        let gain = gains(nodes, dims, masks, load);
+        Self {
+            nodes,
+            dims,
+            masks,
+            gain,
+        }
+    }
+}
+
 /// Per point and component, the gain `g_l = (A·1)_l` of a unit correction spread by all points
 /// (see the module doc), with `load` (per component, as many entries as faces, all zero) as
 /// scratch, left zero again.
@@ -78,17 +104,14 @@ pub fn gains(nodes: &[Peskin4Nodes], dims: &GridDims, masks: &FaceMasks, load: &
 /// from `start` (the last step's corrections at the same points) when it leaves a smaller
 /// residual than zero does. Points with a zero gain (their whole stencil on fixed faces) get no
 /// correction.
-#[allow(clippy::too_many_arguments)]
 pub fn corrections(
-    nodes: &[Peskin4Nodes],
-    dims: &GridDims,
-    masks: &FaceMasks,
-    gain: &[[f32; 3]],
+    st: &Stencils,
     slip: &[[f32; 3]],
     start: Option<&[[f32; 3]]>,
     iterations: usize,
     load: &mut [Vec<f32>; 3],
 ) -> Vec<[f32; 3]> {
+    let (nodes, dims, masks, gain) = (st.nodes, st.dims, st.masks, &st.gain);
     let per_axis: Vec<Vec<f32>> = load
         .par_iter_mut()
         .enumerate()

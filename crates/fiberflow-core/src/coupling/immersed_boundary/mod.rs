@@ -42,7 +42,7 @@
 //! kernels move, ρ·dx² per unit length, stable (`tests/immersed_boundary_light_fibers.rs`: a
 //! free filament of 0.25 ρ·dx² per length in a stream, which the weak exchange throws off in
 //! one step; the flapping filament of the gallery). Fully prescribed fibers keep the weak
-//! exchange ([`force`]), which for them is the same.
+//! exchange ([`force_with`] without a response), which for them is the same.
 
 pub mod forcing;
 pub mod lagrangian;
@@ -145,27 +145,11 @@ pub fn active(params: &CouplingParams) -> bool {
 /// their Lagrangian points (before the projection), add the opposite impulse to the fibers'
 /// particles in `impulse` (N·s, indexed like the particles), and restore the periodic copies.
 /// `last` holds the previous solve's corrections (its start when the point count is the same)
-/// and receives this one's.
-/// `density` ρ (kg/m³). Does nothing
-/// (and returns empty stats) unless [`active`].
-#[allow(clippy::too_many_arguments)]
-pub fn force(
-    fibers: &FiberSet,
-    impulse: &mut [[f32; 3]],
-    vel: &mut MacVelocity,
-    last: &mut Vec<[f32; 3]>,
-    masks: &FaceMasks,
-    bc: &DomainBoundaries,
-    params: &CouplingParams,
-    density: f32,
-    ws: &mut ImmersedBoundaryWorkspace,
-) -> ImmersedBoundaryStats {
-    force_with(fibers, impulse, vel, last, masks, bc, params, density, None, ws)
-}
-
-/// [`force`], the fibers' velocity solved together with the forcing when their `response` to
-/// the exchange is given ([`strong_coupling`]: stable for light free fibers); without it the
-/// fluid is forced to the fibers' present velocity (the weak exchange).
+/// and receives this one's; `density` ρ (kg/m³). The fibers' velocity is solved together with
+/// the forcing when their `response` to the exchange is given ([`strong_coupling`]: stable for
+/// light free fibers); without it the fluid is forced to the fibers' present velocity (the weak
+/// exchange, the same for fully prescribed fibers). Does nothing (and returns empty stats)
+/// unless [`active`].
 #[allow(clippy::too_many_arguments)]
 pub fn force_with(
     fibers: &FiberSet,
@@ -196,7 +180,7 @@ pub fn force_with(
         .par_iter()
         .map(|x| Peskin4Nodes::new(&dims, *x, periodic))
         .collect();
-    let gain = forcing::gains(&nodes, &dims, masks, &mut ws.load);
+    let st = forcing::Stencils::new(&nodes, &dims, masks, &mut ws.load);
     let slip_of = |u: &[[f32; 3]], target: &[[f32; 3]]| -> (Vec<[f32; 3]>, f64) {
         let s: Vec<[f32; 3]> = u
             .iter()
@@ -217,13 +201,11 @@ pub fn force_with(
     let (q, target) = match response {
         Some(r) => {
             let (its, load) = (ib.iterations, &mut ws.load);
-            let c = strong_coupling::corrections(
-                &nodes, &dims, masks, &gain, &slip, &v_free, start, its, load, pts, cell_mass, r,
-            );
+            let c = strong_coupling::corrections(&st, &slip, &v_free, start, its, load, pts, cell_mass, r);
             (c.q, c.target)
         }
         None => {
-            let q = forcing::corrections(&nodes, &dims, masks, &gain, &slip, start, ib.iterations, &mut ws.load);
+            let q = forcing::corrections(&st, &slip, start, ib.iterations, &mut ws.load);
             (q, v_free)
         }
     };

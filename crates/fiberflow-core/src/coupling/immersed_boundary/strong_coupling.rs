@@ -126,14 +126,11 @@ pub struct Coupled {
 /// Solve `(A + R) q = slip` (`slip = V_free − U` at the points) by `iterations` steps of
 /// gain-preconditioned conjugate gradients over all points and components together, from `start`
 /// (the last step's corrections at the same points) when it leaves the smaller residual.
-/// `v_free` are the points' velocities without the exchange, `cell_mass` ρ dx³ (kg); `gain` the
-/// fluid's gains of [`forcing::gains`], `load` the zeroed scratch fields.
+/// `v_free` are the points' velocities without the exchange, `cell_mass` ρ dx³ (kg); `st` the
+/// fluid's stencils and gains ([`forcing::Stencils`]), `load` the zeroed scratch fields.
 #[allow(clippy::too_many_arguments)]
 pub fn corrections(
-    nodes: &[Peskin4Nodes],
-    dims: &GridDims,
-    masks: &FaceMasks,
-    gain: &[[f32; 3]],
+    st: &forcing::Stencils,
     slip: &[[f32; 3]],
     v_free: &[[f32; 3]],
     start: Option<&[[f32; 3]]>,
@@ -143,6 +140,7 @@ pub fn corrections(
     cell_mass: f64,
     response: &mut FiberResponse,
 ) -> Coupled {
+    let (nodes, dims, masks, gain) = (st.nodes, st.dims, st.masks, &st.gain);
     let n = nodes.len();
     let weight = total_weights(nodes, dims);
     let inv = preconditioner(gain, &weight, pts, response, cell_mass);
