@@ -1,6 +1,6 @@
 """Type stubs of the Rust extension ``fiberflow._core`` (see docs/python.md)."""
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from os import PathLike
 from typing import Any
 
@@ -159,6 +159,22 @@ class Simulation:
         """Add the fibers of one ``[[fibers]]`` table (a dict) between steps; returns the fiber
         count. SceneError names a bad key inside the table."""
     def _add_fibers(self, spec: str) -> int: ...
+    def coefficients(
+        self,
+        fiber: int,
+        *,
+        speed: float,
+        diameter: float,
+        span: float,
+        stream: Sequence[float] = (1.0, 0.0, 0.0),
+        axis: Sequence[float] = (0.0, 0.0, 1.0),
+    ) -> tuple[float, float]:
+        """``(C_D, C_L)`` of fiber ``fiber`` under the last step's force, as a cylinder of
+        ``diameter`` and ``span`` (m) along ``axis`` in a stream of ``speed`` (m/s) along
+        ``stream``: ``2 F·e / (ρ U² D span)``."""
+    def _coefficients(
+        self, fiber: int, stream: list[float], axis: list[float], size: list[float]
+    ) -> list[float]: ...
     def remove_fiber(self, i: int) -> None:
         """Remove fiber ``i`` (particles, pins, drives); later fibers move down by one."""
     def checkpoint(self) -> bytes:

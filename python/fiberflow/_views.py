@@ -4,13 +4,14 @@
 the core from the velocity gradient at cell centres). ``Fibers``: ``len(sim.fibers)`` and
 ``sim.fibers[i]``, a :class:`Fiber` reading one fiber's slice of the contiguous arrays.
 ``Simulation.add_fibers(spec)``: one ``[[fibers]]`` table (a dict), built and checked by the core
-as in a scene file, added between steps.
+as in a scene file, added between steps. ``Simulation.coefficients(fiber, ...)``: a body's drag
+and lift coefficients, computed by the core from the force on the fiber.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -117,6 +118,26 @@ def _add_fibers(self: Simulation, spec: Mapping[str, Any]) -> int:
     return int(self._add_fibers(json.dumps(dict(spec), default=_json_default)))
 
 
+def _coefficients(
+    self: Simulation,
+    fiber: int,
+    *,
+    speed: float,
+    diameter: float,
+    span: float,
+    stream: Sequence[float] = (1.0, 0.0, 0.0),
+    axis: Sequence[float] = (0.0, 0.0, 1.0),
+) -> tuple[float, float]:
+    """Drag and lift coefficients ``(C_D, C_L)`` of fiber ``fiber`` (a ring, say) under the last
+    step's force ``F = diagnostics()["fiber_force"][fiber]``, as a cylinder of ``diameter`` and
+    ``span`` (m) along ``axis`` in a uniform stream of ``speed`` (m/s) along ``stream``:
+    ``C_D = 2 F·e_U / (ρ U² D span)``, ``C_L`` the same along ``axis × stream`` (ρ the fluid's
+    density). Raises ValueError for a bad body or before the first step."""
+    size = [float(speed), float(diameter), float(span)]
+    cd, cl = self._coefficients(int(fiber), [float(x) for x in stream], [float(x) for x in axis], size)
+    return float(cd), float(cl)
+
+
 for _cls, _name, _fn in [
     (Fluid, "cell_velocity", _cell_velocity),
     (Fluid, "vorticity", _vorticity),
@@ -126,5 +147,6 @@ for _cls, _name, _fn in [
     (Fibers, "__getitem__", _getitem),
     (Fibers, "__iter__", _iter),
     (Simulation, "add_fibers", _add_fibers),
+    (Simulation, "coefficients", _coefficients),
 ]:
     setattr(_cls, _name, _fn)

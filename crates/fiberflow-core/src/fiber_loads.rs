@@ -83,19 +83,75 @@ pub struct BluffBody {
     pub density: f64,
 }
 
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let n = dot(v, v).sqrt();
+    v.map(|x| x / n)
+}
+
 impl BluffBody {
+    /// The body of these fields, checked by [`BluffBody::validate`].
+    pub fn new(
+        stream: [f64; 3],
+        axis: [f64; 3],
+        speed: f64,
+        diameter: f64,
+        span: f64,
+        density: f64,
+    ) -> Result<Self, crate::ParamError> {
+        let body = Self {
+            stream,
+            axis,
+            speed,
+            diameter,
+            span,
+            density,
+        };
+        body.validate().map(|()| body)
+    }
+
     /// `[C_D, C_L]` of the force `force` (N): its components along the stream and along
     /// `axis × stream`, over `½ρU²·D·s`.
     pub fn coefficients(&self, force: [f64; 3]) -> [f64; 2] {
-        let unit = |v: [f64; 3]| {
-            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            v.map(|x| x / n)
-        };
         let e_u = unit(self.stream);
         let e_l = unit(cross(self.axis, e_u));
-        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
         let q = 0.5 * self.density * self.speed * self.speed * self.diameter * self.span;
         [dot(force, e_u) / q, dot(force, e_l) / q]
+    }
+
+    /// `[C_D, C_L]` of fiber `fiber` under the force of the last step
+    /// ([`crate::Diagnostics::fiber_force`]); `None` when there is no such fiber or no step yet.
+    pub fn fiber_coefficients(&self, diagnostics: &crate::Diagnostics, fiber: usize) -> Option<[f64; 2]> {
+        diagnostics.fiber_force.get(fiber).map(|f| self.coefficients(*f))
+    }
+
+    /// Speed, diameter, span and density finite and > 0; the stream and the axis finite, not
+    /// zero and not parallel (the lift direction `axis × stream` must exist).
+    pub fn validate(&self) -> crate::validate::Checked {
+        use crate::validate::ParamError;
+        for (name, x) in [
+            ("speed", self.speed),
+            ("diameter", self.diameter),
+            ("span", self.span),
+            ("density", self.density),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(ParamError::new(name, format!("must be > 0 (got {x})")));
+            }
+        }
+        for (name, v) in [("stream", self.stream), ("axis", self.axis)] {
+            if !(v.iter().all(|x| x.is_finite()) && dot(v, v) > 0.0) {
+                return Err(ParamError::new(name, format!("must be a non-zero vector (got {v:?})")));
+            }
+        }
+        let across = cross(unit(self.axis), unit(self.stream));
+        if dot(across, across) < 1e-12 {
+            return Err(ParamError::new("axis", "must not be along the stream"));
+        }
+        Ok(())
     }
 }
 
@@ -153,5 +209,27 @@ mod tests {
         };
         let [cd, cl] = across.coefficients([136.0, -33.0, 7.0]);
         assert!((cd + 0.33).abs() < 1e-12 && (cl + 1.36).abs() < 1e-12, "{cd} {cl}");
+    }
+
+    /// A body's reference needs a positive speed, size and density and a lift direction: an axis
+    /// along the stream has none.
+    #[test]
+    fn a_body_is_valid_only_across_a_stream_with_positive_scales() {
+        let body = BluffBody {
+            stream: [2.0, 0.0, 0.0],
+            axis: [0.0, 0.0, 3.0],
+            speed: 2.0,
+            diameter: 0.5,
+            span: 0.1,
+            density: 1000.0,
+        };
+        assert_eq!(body.validate(), Ok(()));
+        let along = BluffBody {
+            axis: [-1.0, 0.0, 0.0],
+            ..body
+        };
+        assert_eq!(along.validate().unwrap_err().path, "axis");
+        let still = BluffBody::new(body.stream, body.axis, 0.0, 0.5, 0.1, 1000.0);
+        assert_eq!(still.unwrap_err().path, "speed");
     }
 }

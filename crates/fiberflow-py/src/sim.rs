@@ -6,6 +6,7 @@
 use crate::convert;
 use crate::views::{Fibers, Fluid, Tracers};
 use crate::{SceneError, SimulationError};
+use fiberflow_core::fiber_loads::BluffBody;
 use fiberflow_core::session::check_threads;
 use fiberflow_core::{Checkpoint, Session, SimError, Simulation as CoreSim};
 use fiberflow_scene::convert::report::DomainSummary;
@@ -235,6 +236,16 @@ impl Simulation {
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.lock()?;
         convert::diagnostics(py, &s.sim, s.last_step_s)
+    }
+
+    /// `[C_D, C_L]` of fiber `fiber` under the last step's force (Python: `coefficients`): a
+    /// cylinder along `axis` in a stream along `stream`, `size` its `[U (m/s), D (m), span (m)]`.
+    fn _coefficients(&self, fiber: usize, stream: [f64; 3], axis: [f64; 3], size: [f64; 3]) -> PyResult<[f64; 2]> {
+        let s = self.lock()?;
+        let rho = s.sim.params.fluid.density as f64;
+        let body = BluffBody::new(stream, axis, size[0], size[1], size[2], rho).map_err(value_err)?;
+        let none = || value_err(format!("coefficients: no fiber {fiber}, or no step yet"));
+        body.fiber_coefficients(&s.sim.diagnostics, fiber).ok_or_else(none)
     }
 
     fn __repr__(&self) -> PyResult<String> {
