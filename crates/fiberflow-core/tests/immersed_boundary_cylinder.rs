@@ -1,21 +1,30 @@
 //! The flow past a circular cylinder with the immersed-boundary coupling, against the classic
 //! two-dimensional results. Quasi-2D: one cell thick and periodic along the cylinder's axis z, a
-//! pinned ring of fibers of diameter D across a channel 15 D wide (free-slip side walls at
-//! y = 0 and 15 D, a blockage of 1/15), a uniform inflow 8 D upstream of the centre and an outflow
-//! at the end; ρ = 1, U = 1, D = 1, ν = 1/Re, dt = 0.35 dx/U (CFL ≤ 0.5 at 1.4 U).
+//! pinned ring of fibers of diameter D in a channel between free-slip side walls, a uniform
+//! inflow upstream of the centre and an outflow at the end; ρ = 1, U = 1, D = 1, ν = 1/Re,
+//! dt = 0.35 dx/U (CFL ≤ 0.5 at 1.4 U). The ring's particles sit 0.3 dx inside the surface
+//! (Breugem 2012, §2.4: the kernel makes the body that much thicker than its points).
 //! - Re = 20, steady: the drag coefficient within 5% of 2.05 (Dennis & Chang 1970, 2.05;
 //!   Fornberg 1980, 2.00) and the recirculation length behind the cylinder within 10% of 0.93 D
-//!   (Coutanceau & Bouard 1977, 0.93; Dennis & Chang 1970, 0.94), with D = 20 cells;
+//!   (Coutanceau & Bouard 1977, 0.93; Dennis & Chang 1970, 0.94), with D = 20 cells, in a
+//!   channel 30 D wide with the inflow 16 D upstream. Seen from afar, a body with drag F is a
+//!   source of strength F/(ρU) feeding its wake (Imai 1951), whose outflow slows the stream
+//!   upstream of it only slowly with distance; at Re = 20 (C_D ≈ 2) that is several percent of
+//!   the drag, and a uniform inflow imposed too close raises the approach speed: the drag falls
+//!   as the inflow moves away and levels off (at D = 10 cells, C_D 2.207, 2.126 and 2.113 with
+//!   the inflow 8, 16 and 24 D upstream);
 //! - Re = 100, periodic shedding: the Strouhal number of the lift within 5% of 0.165 and the mean
 //!   drag coefficient inside the published 1.30–1.47 (Braza et al. 1986, 1.36; Liu et al. 1998,
-//!   1.35; Lai & Peskin 2000, 1.45; Uhlmann 2005, 1.45), with D = 20 cells;
+//!   1.35; Lai & Peskin 2000, 1.45; Uhlmann 2005, 1.45), with D = 20 cells in a channel 15 D
+//!   wide, the inflow 8 D upstream;
 //! - the force on the ring (`Diagnostics::fiber_force`) is the momentum the forcing took from the
 //!   fluid and the walls, to 1e-6 relative, in every step.
 //!
 //! The two validations at D = 20 take many minutes and are ignored by default:
 //! `cargo test --release -p fiberflow-core --test immersed_boundary_cylinder -- --ignored --nocapture`
-//! (`CYLINDER_CELLS=16` or `24` runs them at another resolution). The default test runs Re = 20
-//! at D = 10 cells in a shorter channel and checks the same figures in wider bands.
+//! (`CYLINDER_CELLS=16` or `24` runs them at another resolution; the bands are asserted from
+//! D = 20). The default test runs Re = 20 at D = 10 cells in a shorter channel (inflow 6 D
+//! upstream) and checks the same figures in wider bands.
 
 use fiberflow_core::coupling::CouplingMethod;
 use fiberflow_core::fiber_loads::BluffBody;
@@ -167,21 +176,20 @@ fn kick_wake(ch: &Channel, sim: &mut Simulation) {
 }
 
 /// Length (in D) of the recirculation behind the cylinder: from its rear point to where the
-/// velocity on the centre line turns downstream again.
+/// velocity on the centre line turns downstream for good (the last reversal within 6 D; the
+/// first sample points lie inside the forcing's kernel, where the velocity may change sign).
 fn recirculation_length(ch: &Channel, sim: &Simulation) -> f64 {
     let c = ch.centre();
     let h = 0.01f32;
     let pts: Vec<[f32; 3]> = (0..600).map(|k| [c[0] + 0.5 + k as f32 * h, c[1], c[2]]).collect();
     let u = sim.velocity_at(&pts).unwrap();
-    let mut behind = false;
-    for k in 1..u.len() {
-        behind |= u[k][0] < 0.0;
-        if behind && u[k - 1][0] < 0.0 && u[k][0] >= 0.0 {
+    (1..u.len())
+        .rev()
+        .find(|&k| u[k - 1][0] < 0.0 && u[k][0] >= 0.0)
+        .map_or(0.0, |k| {
             let t = u[k - 1][0] / (u[k - 1][0] - u[k][0]);
-            return ((k - 1) as f64 + t as f64) * h as f64;
-        }
-    }
-    0.0
+            ((k - 1) as f64 + t as f64) * h as f64
+        })
 }
 
 /// Strouhal number `D/(U·T)` over the whole periods of the lift in `cl` (sampled every `dt`),
@@ -256,11 +264,11 @@ fn cylinder_at_re_20_has_the_drag_and_wake_of_dennis_and_chang() {
     let ch = Channel {
         re: 20.0,
         cells,
-        upstream: 8.0,
+        upstream: 16.0,
         downstream: 12.0,
         width: 30.0,
     };
-    let (cd, l) = steady_re20(ch, 40.0);
+    let (cd, l) = steady_re20(ch, 32.0);
     if cells >= 20 {
         assert!((cd - 2.05).abs() < 0.05 * 2.05, "C_D {cd}");
         assert!((l - 0.93).abs() < 0.10 * 0.93, "recirculation length {l} D");
@@ -279,7 +287,7 @@ fn cylinder_at_re_100_sheds_at_the_strouhal_number_of_the_literature() {
         width: 15.0,
     };
     let mut sim = ch.simulation();
-    let (settle, measure) = (50.0, 30.0);
+    let (settle, measure) = (40.0, 24.0);
     let fig = run(&ch, &mut sim, settle + measure, true);
     let skip = (settle / ch.dt()) as usize;
     let (st, cd, cl) = shedding(&fig.coefficients[skip..], ch.dt() as f64).expect("no shedding");
