@@ -191,14 +191,7 @@ mod tests {
     /// the direction vectors.
     #[test]
     fn coefficients_are_the_force_over_the_dynamic_pressure_on_the_frontal_area() {
-        let body = BluffBody {
-            stream: [2.0, 0.0, 0.0],
-            axis: [0.0, 0.0, 3.0],
-            speed: 2.0,
-            diameter: 0.5,
-            span: 0.1,
-            density: 1000.0,
-        };
+        let body = BluffBody::new([2.0, 0.0, 0.0], [0.0, 0.0, 3.0], 2.0, 0.5, 0.1, 1000.0).unwrap();
         // ½ρU²Ds = 0.5·1000·4·0.5·0.1 = 100 N.
         let [cd, cl] = body.coefficients([136.0, -33.0, 7.0]);
         assert!((cd - 1.36).abs() < 1e-12 && (cl + 0.33).abs() < 1e-12, "{cd} {cl}");
@@ -215,15 +208,7 @@ mod tests {
     /// along the stream has none.
     #[test]
     fn a_body_is_valid_only_across_a_stream_with_positive_scales() {
-        let body = BluffBody {
-            stream: [2.0, 0.0, 0.0],
-            axis: [0.0, 0.0, 3.0],
-            speed: 2.0,
-            diameter: 0.5,
-            span: 0.1,
-            density: 1000.0,
-        };
-        assert_eq!(body.validate(), Ok(()));
+        let body = BluffBody::new([2.0, 0.0, 0.0], [0.0, 0.0, 3.0], 2.0, 0.5, 0.1, 1000.0).unwrap();
         let along = BluffBody {
             axis: [-1.0, 0.0, 0.0],
             ..body
