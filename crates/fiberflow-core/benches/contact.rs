@@ -17,7 +17,7 @@
 use fiberflow_core::fibers::contact::{resolve, ContactParams, ContactResponse, ContactWorkspace};
 use fiberflow_core::fibers::forces::FiberEnvironment;
 use fiberflow_core::fibers::integrate::step_uncoupled;
-use fiberflow_core::fibers::{FiberMaterial, FiberSet, FiberWorkspace};
+use fiberflow_core::fibers::FiberWorkspace;
 use std::time::Instant;
 
 #[path = "../tests/common/contact.rs"]
@@ -39,38 +39,6 @@ fn cpu_seconds() -> f64 {
         .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
         .sum();
     ns as f64 * 1e-9
-}
-
-fn tangle(fibers: usize) -> FiberSet {
-    // 256 fibers of 2 cm in a 3 cm cube; the cube grows with the count at constant density.
-    let side = 0.03 * (fibers as f32 / 256.0).cbrt();
-    let mut s = 0x9E37_79B9_7F4A_7C15u64;
-    let mut r = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 40) as f32 / (1u64 << 24) as f32
-    };
-    let mut set = FiberSet::new();
-    let mat = FiberMaterial::default();
-    for _ in 0..fibers {
-        let root = [0.5 + side * r(), 0.5 + side * r(), 0.5 + side * r()];
-        let dir = [r() - 0.5, r() - 0.5, r() - 0.5];
-        set.add_straight(root, dir, 0.02, PARTICLES, mat.clone()).unwrap();
-    }
-    set
-}
-
-/// Remove the tangle's overlaps and relax it with its particles held still: steps of the fiber
-/// integrator and the contact stage without gravity, the velocities zeroed after each.
-fn rest(fibers: &mut FiberSet, env: &FiberEnvironment) {
-    let params = scenes::contact_params([0.0; 3], ContactParams::default());
-    let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
-    for s in 0..REST_STEPS {
-        step_uncoupled(fibers, &mut ws, &params, env, s as f64 * DT as f64, DT).unwrap();
-        resolve(fibers, &ws, &params, env, DT, &mut cws);
-        fibers.vel.iter_mut().for_each(|v| *v = [0.0; 3]);
-    }
 }
 
 fn main() {
@@ -110,9 +78,9 @@ fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse, fres
     );
     let mut per_segment = Vec::new();
     for &f in counts {
-        let mut fibers = tangle(f);
+        let mut fibers = scenes::tangle(f, PARTICLES);
         if !fresh {
-            rest(&mut fibers, env);
+            scenes::rest(&mut fibers, env, REST_STEPS, DT);
         }
         let segments = f * (PARTICLES - 1);
         let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());

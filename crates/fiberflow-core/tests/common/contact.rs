@@ -1,10 +1,13 @@
 //! Pieces the contact tests and the contact benchmark share: an open environment (periodic, no
 //! obstacles, no fluid), fiber parameters with the contact stage on and the penalty force off, and
-//! the smallest distance between the centrelines of two fibers.
+//! the smallest distance between the centrelines of two fibers, and a dense tangle of straight
+//! fibers relaxed to rest.
 #![allow(dead_code)]
 use fiberflow_core::fibers::contact::{capsule, ContactParams};
+use fiberflow_core::fibers::contact::{resolve, ContactWorkspace};
 use fiberflow_core::fibers::forces::FiberEnvironment;
-use fiberflow_core::fibers::{FiberParams, FiberSet};
+use fiberflow_core::fibers::integrate::step_uncoupled;
+use fiberflow_core::fibers::{FiberMaterial, FiberParams, FiberSet, FiberWorkspace};
 
 /// A periodic box of 1 m without obstacles or fluid.
 pub const OPEN: FiberEnvironment<'static> = FiberEnvironment {
@@ -47,4 +50,39 @@ pub fn centreline_distance(f: &FiberSet, a: usize, b: usize) -> f32 {
         }
     }
     m
+}
+
+/// A random tangle of `fibers` straight default fibers of 2 cm and `particles` particles each,
+/// roots in a cube at (0.5, 0.5, 0.5) whose side (3 cm for 256 fibers) grows with the count at
+/// constant density; its capsules overlap.
+pub fn tangle(fibers: usize, particles: usize) -> FiberSet {
+    let side = 0.03 * (fibers as f32 / 256.0).cbrt();
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    let mut r = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let mut set = FiberSet::new();
+    let mat = FiberMaterial::default();
+    for _ in 0..fibers {
+        let root = [0.5 + side * r(), 0.5 + side * r(), 0.5 + side * r()];
+        let dir = [r() - 0.5, r() - 0.5, r() - 0.5];
+        set.add_straight(root, dir, 0.02, particles, mat.clone()).unwrap();
+    }
+    set
+}
+
+/// Remove a tangle's overlaps and relax it with its particles held still: `steps` steps of `dt`
+/// of the fiber integrator and the contact stage without gravity, the velocities zeroed after
+/// each.
+pub fn rest(fibers: &mut FiberSet, env: &FiberEnvironment, steps: usize, dt: f32) {
+    let params = contact_params([0.0; 3], ContactParams::default());
+    let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
+    for s in 0..steps {
+        step_uncoupled(fibers, &mut ws, &params, env, s as f64 * dt as f64, dt).unwrap();
+        resolve(fibers, &ws, &params, env, dt, &mut cws);
+        fibers.vel.iter_mut().for_each(|v| *v = [0.0; 3]);
+    }
 }

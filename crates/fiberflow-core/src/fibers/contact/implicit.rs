@@ -24,7 +24,8 @@
 //! contact overshoots (many contacts along a stiff fiber move it as a whole, further than each
 //! alone would). Contacts with walls and obstacles, which load many particles of a fiber at once
 //! (a fiber lying on the floor), use the particles' masses instead, and a last pass projects the
-//! remaining overlap with the masses too.
+//! remaining overlap, with the masses on fibers soft in bending and through this response, on
+//! positions alone, on stiff ones (see [`super`]).
 
 use crate::fibers::banded::Banded;
 use crate::fibers::integrate::assemble;
@@ -107,11 +108,13 @@ pub(crate) fn prepare(
         });
 }
 
-/// The displacement `A⁻¹ imp` of each fiber with a factor in `ws` (its held particles fixed),
-/// `imp/m` elsewhere and when `ws` is `None`, into `delta`; `imp` is the contact impulse × dt (kg·m).
+/// The displacement `A⁻¹ imp` of each fiber with a factor in `ws` (its held particles fixed) and,
+/// when `through` is given, `through[f]`; `imp/m` elsewhere and when `ws` is `None`, into `delta`;
+/// `imp` is the contact impulse × dt (kg·m).
 pub(crate) fn respond(
     fibers: &FiberSet,
     ws: Option<&ImplicitWorkspace>,
+    through: Option<&[bool]>,
     inv_mass: &[f32],
     imp: &[[f32; 3]],
     delta: &mut [[f32; 3]],
@@ -123,7 +126,10 @@ pub(crate) fn respond(
         .for_each_init(Vec::new, |rhs: &mut Vec<f64>, (f, d)| {
             let r = fibers.fiber_range(f);
             let (j, w) = (&imp[r.clone()], &inv_mass[r.clone()]);
-            let m = ws.and_then(|ws| ws.factors.get(f)).filter(|m| m.n == 3 * r.len());
+            let m = ws
+                .filter(|_| through.is_none_or(|t| t[f]))
+                .and_then(|ws| ws.factors.get(f))
+                .filter(|m| m.n == 3 * r.len());
             let Some(m) = m else {
                 for ((di, ji), &wi) in d.iter_mut().zip(j).zip(w) {
                     *di = ji.map(|x| x * wi);

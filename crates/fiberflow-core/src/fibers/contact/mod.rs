@@ -24,7 +24,11 @@
 //!   them through the implicit step's own matrix ([`implicit`]), as if they had been in the
 //!   backward-Euler right-hand side, so a stiff fiber moves as a whole instead of being bent at the
 //!   contact. [`ContactParams::passes`] passes of projection and response, then one projection of
-//!   the remainder with the particles' masses.
+//!   the remainder: with the particles' masses on fibers soft in bending (`ω·dt ≤ 1` for a
+//!   particle bent between its neighbours, `ω² = 6 EI / (μ ℓ⁴)`), which bend there without storing
+//!   much; through the implicit response and on positions alone (velocities unchanged) on stiff
+//!   ones, which moved at their contact particles alone would be kinked and spring back at about
+//!   `overlap / dt` in the next step (a dense tangle at rest would not stay at rest).
 //! - [`ContactResponse::Projection`]: positions moved by the projection with the particles' masses
 //!   as weights, velocities by `Δx/dt`. Cheapest; unconditionally stable, but it stores elastic
 //!   energy in stiff fibers (ω·dt ≫ 1), which the integrator then releases partly as motion.
@@ -38,10 +42,12 @@
 //! substeps replay only the particles of candidate constraints: none of these changes a result.
 //!
 //! # No tunnelling
-//! When some particle moved more than half the smallest contact radius in the step, the stage
-//! replays the step's straight-line motion in `ceil(travel / (r_min/2))` contact substeps (at most
-//! [`ContactParams::max_substeps`]), projecting after each, so no capsule crosses another between two
-//! projections. Beyond that cap (a particle faster than `max_substeps · r_min / (2 dt)`) crossings
+//! When the particles of a candidate capsule pair moved relative to each other, or a particle
+//! with a candidate surface moved, by more than half the smallest contact radius `r_min` in the
+//! step, the stage replays the step's straight-line motion in `ceil(travel / (r_min/2))` contact
+//! substeps (`travel` the largest such motion; at most [`ContactParams::max_substeps`]),
+//! projecting after each, so no capsule crosses another between two projections. Fibers far from
+//! anything, and the common motion of a pair (a tangle falling as a whole), take no substeps. Beyond that cap (a particle faster than `max_substeps · r_min / (2 dt)`) crossings
 //! can be missed. The broad phase is done once per step on the swept boxes.
 //!
 //! # Limits (measured by the tests)
@@ -200,6 +206,7 @@ pub struct ContactWorkspace {
     quads: Vec<[u32; 4]>,
     listed: Vec<bool>,
     candidates: Vec<u32>,
+    stiff: Vec<bool>,
 }
 
 impl ContactWorkspace {
@@ -233,14 +240,7 @@ pub fn resolve(
     let cp = &params.contact;
     let th = cp.thickness;
     prepare(fibers, fws, cp, dt, ws);
-    let travel = fibers
-        .pos
-        .iter()
-        .zip(&ws.start)
-        .map(|(x, s)| super::dist(*x, *s))
-        .fold(0.0f32, f32::max);
     let r_min = ws.radius.iter().copied().fold(f32::INFINITY, f32::min) + 0.5 * th;
-    let substeps = ((travel / (0.5 * r_min)).ceil() as usize).clamp(1, cp.max_substeps as usize);
     let slack = 0.5 * r_min;
 
     // Broad phase over swept, inflated capsule boxes, once per step for every pass.
@@ -275,6 +275,7 @@ pub fn resolve(
     }
     ws.candidates.clear();
     ws.candidates.extend((0..n as u32).filter(|&i| ws.listed[i as usize]));
+    let substeps = substep_count(&fibers.pos, &ws.start, &ws.quads, &surfaces, r_min, cp.max_substeps);
 
     ws.budget.clear();
     ws.budget.resize(pairs.len() + surfaces.len(), 0.0);
@@ -295,9 +296,7 @@ pub fn resolve(
     for pass in 0..total {
         let through_solve = implicit && pass < passes;
         if implicit && pass == passes {
-            ws.comp.clear();
-            ws.comp.extend(ws.inv_mass.iter().map(|&w| [w, w, w, 0.0, 0.0, 0.0]));
-            ws.use_next = false;
+            last_pass_weights(fibers, dt, ws);
         }
         let contacts = project(fibers, cp, env, &surfaces, substeps, ws);
         if pass == 0 {
@@ -306,8 +305,9 @@ pub fn resolve(
         if ws.imp.iter().all(|d| *d == [0.0; 3]) {
             break;
         }
-        let factors = through_solve.then_some(&ws.implicit);
-        implicit::respond(fibers, factors, &ws.inv_mass, &ws.imp, &mut ws.delta);
+        let factors = implicit.then_some(&ws.implicit);
+        let through = (!through_solve).then_some(&ws.stiff[..]);
+        implicit::respond(fibers, factors, through, &ws.inv_mass, &ws.imp, &mut ws.delta);
         if through_solve {
             limit_overshoot(&fibers.pos, ws);
             // The unused friction budgets shrink with the impulses that earned them.
@@ -324,8 +324,11 @@ pub fn resolve(
         for i in 0..n {
             let d = ws.delta[i];
             if d != [0.0; 3] {
+                let moves = through_solve || !implicit || !ws.stiff[ws.fiber_of[i] as usize];
                 for a in 0..3 {
-                    fibers.vel[i][a] += d[a] / dt;
+                    if moves {
+                        fibers.vel[i][a] += d[a] / dt;
+                    }
                     fibers.pos[i][a] += d[a];
                 }
             }
@@ -333,6 +336,79 @@ pub fn resolve(
     }
     stats.max_penetration = max_penetration(&fibers.pos, &ws.radius, &ws.segments, &pairs, &surfaces, env);
     stats
+}
+
+/// Contact substeps for the step: enough that between two projections no candidate capsule pair
+/// moves relative to itself, and no particle with a candidate surface moves, by more than
+/// `r_min / 2`; at least 1, at most `max_substeps`. Two points, one on each segment, move
+/// relative to each other by at most the largest relative displacement of an end of one and an
+/// end of the other (the norm is convex in the segment parameters), so that bound is taken per
+/// pair. Particles without a candidate constraint, and the common motion of a pair, need no
+/// substep.
+fn substep_count(
+    pos: &[[f32; 3]],
+    start: &[[f32; 3]],
+    quads: &[[u32; 4]],
+    surfaces: &[(u32, Surface)],
+    r_min: f32,
+    max_substeps: u32,
+) -> usize {
+    let disp = |i: u32| {
+        let i = i as usize;
+        [0, 1, 2].map(|a| pos[i][a] - start[i][a])
+    };
+    let pair = quads
+        .par_iter()
+        .map(|q| {
+            let u = q.map(disp);
+            let rel = |i: usize, j: usize| super::dist(u[i], u[j]);
+            rel(0, 2).max(rel(0, 3)).max(rel(1, 2)).max(rel(1, 3))
+        })
+        .reduce(|| 0.0, f32::max);
+    let surface = surfaces
+        .iter()
+        .map(|&(i, _)| super::dist(pos[i as usize], start[i as usize]))
+        .fold(0.0f32, f32::max);
+    let need = pair.max(surface) / (0.5 * r_min);
+    (need.ceil() as usize).clamp(1, max_substeps as usize)
+}
+
+/// Before the last pass of the implicit response: per fiber, whether it is stiff in bending at this
+/// step, `ω·dt > 1` for its fastest bending mode `ω = √(6 EI / (μ ℓ⁴))` (a particle displaced
+/// between its two neighbours, ℓ the shortest rest length); a stiff fiber keeps its implicit
+/// compliances, the others take their particles' masses. Moving a stiff fiber's contact
+/// particles alone would kink it and store elastic energy that the next step releases as motion,
+/// of order `overlap / dt`; a soft fiber bends there without storing much.
+fn last_pass_weights(fibers: &FiberSet, dt: f32, ws: &mut ContactWorkspace) {
+    let nf = fibers.fiber_count();
+    ws.stiff.clear();
+    ws.stiff.extend((0..nf).map(|f| {
+        let mat = &fibers.materials[f];
+        let r = fibers.fiber_range(f);
+        let segs = if fibers.is_closed(f) {
+            r.len()
+        } else {
+            r.len().saturating_sub(1)
+        };
+        let l = fibers.rest_length[r.start..r.start + segs]
+            .iter()
+            .copied()
+            .fold(f32::INFINITY, f32::min);
+        let omega = (6.0 * mat.bending_stiffness / (mat.linear_density * l.powi(4))).sqrt();
+        ws.active.get(f).copied().unwrap_or(false) && omega * dt > 1.0
+    }));
+    for f in 0..nf {
+        if ws.stiff[f] {
+            continue;
+        }
+        for i in fibers.fiber_range(f) {
+            let w = ws.inv_mass[i];
+            ws.comp[i] = [w, w, w, 0.0, 0.0, 0.0];
+            if let Some(c) = ws.next.get_mut(i) {
+                *c = [0.0; 9];
+            }
+        }
+    }
 }
 
 /// The implicit response's factors and compliances for the fibers with a contact candidate.
