@@ -5,6 +5,7 @@ the GIL."""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -182,16 +183,18 @@ def test_step_releases_the_gil():
     t = threading.Thread(target=spin)
     t.start()
     try:
-        sim.step(1)  # warm up
+        t0 = time.perf_counter()
+        sim.step(1)  # warm up, and the cost of one step
+        steps = max(2, math.ceil(0.1 / (time.perf_counter() - t0)))
         before = ticks
         t0 = time.perf_counter()
-        sim.step(2)
+        sim.step(steps)  # one call of about 0.1 s
         elapsed = time.perf_counter() - t0
         during = ticks - before
     finally:
         stop = True
         t.join()
-    # With the GIL held the other thread could not tick at all during the step.
+    # With the GIL held the other thread could not tick at all during the call.
     assert elapsed > 0.02
     assert during >= 5, (during, elapsed)
 
