@@ -11,31 +11,19 @@
 //!
 //! Run: `cargo bench -p fiberflow-core --bench immersed_boundary` (`-- 200` sets the start-up
 //! steps, default 400).
-use fiberflow_core::coupling::CouplingMethod;
+#[path = "../tests/common/channel.rs"]
+mod channel;
+
+use channel::channel_params;
 use fiberflow_core::fibers::{FiberMaterial, FiberSet};
-use fiberflow_core::grid::{Boundary, Face, GridDims, InflowProfile};
-use fiberflow_core::{SimParams, Simulation};
+use fiberflow_core::grid::GridDims;
+use fiberflow_core::Simulation;
 use std::time::Instant;
 
 const DT: f32 = 0.025;
 
 fn channel(with_ring: bool, iterations: usize) -> Simulation {
-    let mut p = SimParams::new(GridDims::new(240, 120, 2, 1e-3));
-    let inflow = Boundary::Inflow {
-        speed: 0.01,
-        profile: InflowProfile::Uniform,
-    };
-    p.boundaries.set(Face::XMin, inflow);
-    p.boundaries.set(Face::XMax, Boundary::Outflow);
-    for f in [Face::YMin, Face::YMax] {
-        p.boundaries.set(f, Boundary::FreeSlip);
-    }
-    for f in [Face::ZMin, Face::ZMax] {
-        p.boundaries.set(f, Boundary::Periodic);
-    }
-    p.fluid.density = 1000.0;
-    p.fluid.viscosity = 1.2e-6;
-    p.coupling.method = CouplingMethod::ImmersedBoundary;
+    let mut p = channel_params(GridDims::new(240, 120, 2, 1e-3), 0.01, 1000.0, 1.2e-6);
     p.coupling.immersed_boundary.iterations = iterations;
     let mut sim = Simulation::new(p).unwrap();
     if with_ring {

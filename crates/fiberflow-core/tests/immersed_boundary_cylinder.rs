@@ -26,11 +26,13 @@
 //! D = 20). The default test runs Re = 20 at D = 10 cells in a shorter channel (inflow 6 D
 //! upstream) and checks the same figures in wider bands.
 
-use fiberflow_core::coupling::CouplingMethod;
+mod common;
+
+use common::channel::channel_params;
 use fiberflow_core::fiber_loads::BluffBody;
 use fiberflow_core::fibers::FiberMaterial;
-use fiberflow_core::grid::{Boundary, Face, GridDims, InflowProfile};
-use fiberflow_core::{SimParams, Simulation};
+use fiberflow_core::grid::GridDims;
+use fiberflow_core::Simulation;
 
 /// The channel, in diameters, and the resolution.
 #[derive(Clone, Copy, Debug)]
@@ -73,22 +75,8 @@ impl Channel {
     fn simulation(&self) -> Simulation {
         let dx = self.dx();
         let n = |l: f32| (l * self.cells as f32).round() as usize;
-        let mut p = SimParams::new(GridDims::new(n(self.upstream + self.downstream), n(self.width), 1, dx));
-        let inflow = Boundary::Inflow {
-            speed: 1.0,
-            profile: InflowProfile::Uniform,
-        };
-        p.boundaries.set(Face::XMin, inflow);
-        p.boundaries.set(Face::XMax, Boundary::Outflow);
-        for f in [Face::YMin, Face::YMax] {
-            p.boundaries.set(f, Boundary::FreeSlip);
-        }
-        for f in [Face::ZMin, Face::ZMax] {
-            p.boundaries.set(f, Boundary::Periodic);
-        }
-        p.fluid.density = 1.0;
-        p.fluid.viscosity = 1.0 / self.re;
-        p.coupling.method = CouplingMethod::ImmersedBoundary;
+        let dims = GridDims::new(n(self.upstream + self.downstream), n(self.width), 1, dx);
+        let mut p = channel_params(dims, 1.0, 1.0, 1.0 / self.re);
         p.max_cfl = 0.5;
         let mut sim = Simulation::new(p).unwrap();
         sim.state.fluid.vel.c[0].iter_mut().for_each(|u| *u = 1.0);

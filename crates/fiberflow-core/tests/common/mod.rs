@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 use fiberflow_core::grid::{Boundary, DomainBoundaries, Face, MacVelocity};
 
+pub mod channel;
 pub mod contact;
 
 /// All faces periodic.
