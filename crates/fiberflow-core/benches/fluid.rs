@@ -10,13 +10,17 @@
 //! backtrace, the trilinear or clamped-cubic sample at the departure point, one face at a time
 //! and eight at a time, in ns per face.
 //!
-//! Run: `cargo bench -p fiberflow-core --bench fluid` (optionally `-- 32 64` to pick sizes).
+//! Then the periodic box (the Arnold–Beltrami–Childress flow, every axis periodic, CFL 0.5), the
+//! default, trilinear and MacCormack advection alternating: median full step and advection stage.
+//!
+//! Run: `cargo bench -p fiberflow-core --bench fluid` (optionally `-- 32 64` to pick sizes;
+//! `-- advection 64` runs only the two alternating scheme comparisons, plume and periodic box).
 use fiberflow_core::fluid::advect::semi_lagrangian::backtrace_from;
 use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
 use fiberflow_core::fluid::{AdvectionScheme, PressureSolver};
 use fiberflow_core::grid::interp::{FaceRow, Interp};
 use fiberflow_core::grid::{face_velocity_row, sample_cubic, MacVelocity, VelocitySampler};
-use fiberflow_core::scenes::{smoke_plume, smoke_plume_dt};
+use fiberflow_core::scenes::{beltrami_flow, beltrami_velocity, smoke_plume, smoke_plume_dt};
 use fiberflow_core::Simulation;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -27,6 +31,13 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn main() {
     let sizes: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
     let sizes = if sizes.is_empty() { vec![32, 64, 128] } else { sizes };
+    if std::env::args().any(|a| a == "advection") {
+        for n in sizes {
+            schemes(n, smoke_plume_dt(n));
+            periodic_box(n);
+        }
+        return;
+    }
     // Floor: ≈120 bytes moved per cell per MGPCG iteration at ≈11 GB/s sustained.
     const BYTES_PER_ITER: f64 = 120.0;
     const BANDWIDTH: f64 = 11e9;
@@ -130,6 +141,51 @@ fn main() {
         );
         schemes(n, dt);
         advection_split(&sim.state.fluid.vel, &sim.geometry.masks.fixed, dt);
+        periodic_box(n);
+    }
+}
+
+/// The periodic box: the Arnold–Beltrami–Childress flow on `n³` cells at CFL 0.5, the default
+/// (clamped cubic), trilinear and MacCormack advection one step each in turn: median full step
+/// and advection stage (ms).
+fn periodic_box(n: usize) {
+    let variants = [
+        ("semi_lagrangian_cubic", AdvectionScheme::SemiLagrangianCubic),
+        ("semi_lagrangian", AdvectionScheme::SemiLagrangian),
+        ("maccormack", AdvectionScheme::MacCormack),
+    ];
+    let dt = 0.5 * std::f32::consts::TAU / n as f32 / 3.0;
+    let mut sims: Vec<Simulation> = variants
+        .iter()
+        .map(|&(_, a)| {
+            let mut p = beltrami_flow(n);
+            p.fluid.advection = a;
+            let mut s = Simulation::new(p).unwrap();
+            s.state.fluid.vel.fill_with(|c, x| beltrami_velocity(c, x, 0.0));
+            for _ in 0..3 {
+                s.step(dt).unwrap();
+            }
+            s
+        })
+        .collect();
+    let rounds = if n >= 128 { 5 } else { 11 };
+    let mut full = vec![Vec::new(); sims.len()];
+    let mut adv = vec![Vec::new(); sims.len()];
+    for _ in 0..rounds {
+        for (i, sim) in sims.iter_mut().enumerate() {
+            let t0 = std::time::Instant::now();
+            sim.step(dt).unwrap();
+            full[i].push(t0.elapsed().as_secs_f64() * 1e3);
+            adv[i].push(sim.timers.get("advection") * 1e3);
+        }
+    }
+    println!("periodic box (Beltrami) {n}³, dt = {dt:.4} s (alternating, {rounds} steps each):");
+    for (i, (name, _)) in variants.iter().enumerate() {
+        println!(
+            "  {name:<24} full step {:>8.2} ms, advection {:>8.3} ms",
+            median(full[i].clone()),
+            median(adv[i].clone())
+        );
     }
 }
 

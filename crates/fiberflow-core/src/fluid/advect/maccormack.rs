@@ -7,7 +7,8 @@
 //! the backtraced point, which prevents new extrema and keeps the scheme stable.
 
 use super::semi_lagrangian::{advect_field, backtrace};
-use crate::grid::{trilinear_stencil, FaceMasks, MacVelocity, Stencil8, VelocitySampler};
+use crate::grid::interp::stencil_bounds_and_sums;
+use crate::grid::{trilinear_stencil, FaceMasks, MacVelocity, VelocitySampler};
 use rayon::prelude::*;
 
 /// MacCormack step: `phi` advected through `vel`, corrected and clamped, ends in `back` (`fwd`
@@ -108,7 +109,7 @@ fn correct_and_clamp(
                         st8[i]
                     } else {
                         let xb = backtrace(&sampler, dims.face_pos(axis, i, j, k), dt);
-                        departure_stencil(&trilinear_stencil(&dims, axis, xb, periodic), old, q)
+                        stencil_bounds_and_sums(&trilinear_stencil(&dims, axis, xb, periodic), old, q)
                     };
                     let corrected = if bfecc { sl } else { fwd[f] + 0.5 * (old[f] - *oi) };
                     *oi = if corrected < lo || corrected > hi {
@@ -126,29 +127,16 @@ fn correct_and_clamp(
     }
 }
 
-/// `[min, max]` of the stencil's `old` values, `Σ w·q` (from 0, in the stencil's order) and
-/// `Σ w·old`.
-#[inline]
-fn departure_stencil(st: &Stencil8, old: &[f32], q: &[f32]) -> [f32; 4] {
-    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    let mut sl = 0.0f32;
-    for &(n, w) in st {
-        let v = old[n as usize];
-        lo = lo.min(v);
-        hi = hi.max(v);
-        sl += w * q[n as usize];
-    }
-    [lo, hi, sl, st.iter().map(|&(n, w)| w * old[n as usize]).sum()]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::grid::GridDims;
 
     /// The eight-lane departure stencils (backtrace, bounds and both weighted sums) against the
-    /// one-face path, bitwise, on a swirl that carries departure points across cells and onto the
-    /// clamped walls, with signed zeros and a NaN in the fields.
+    /// one-face path, bitwise, on a swirl that carries departure points across cells, onto the
+    /// clamped walls and across the periodic seams (by a few cells, and by more than a period at
+    /// the long step), with signed zeros and a NaN in the fields, for every combination of
+    /// periodic axes.
     #[test]
     fn eight_departure_stencils_at_once_equal_the_one_face_ones_bitwise() {
         let dims = GridDims::new(17, 12, 9, 0.05);
@@ -171,29 +159,30 @@ mod tests {
             }
         });
         old.c[2][dims.face(2, 5, 5, 3)] = f32::NAN;
-        let (sv, so) = (
-            VelocitySampler::new(&v, [false; 3]),
-            VelocitySampler::new(&old, [false; 3]),
-        );
         let mut st8 = Vec::new();
-        for dt in [0.04f32, -0.04] {
-            for axis in 0..3 {
-                let s = dims.face_shape(axis);
-                let n8 = s[0] / 8 * 8;
-                st8.resize(n8, [0.0f32; 4]);
-                for k in 0..s[2] {
-                    for j in 0..s[1] {
-                        if !sv.departure_stencils_row8(&so, &phi.c[axis], axis, j, k, dt, &mut st8) {
-                            return;
-                        }
-                        for (i, got) in st8.iter().enumerate() {
-                            let xb = backtrace(&sv, dims.face_pos(axis, i, j, k), dt);
-                            let st = trilinear_stencil(&dims, axis, xb, [false; 3]);
-                            let want = departure_stencil(&st, &old.c[axis], &phi.c[axis]);
-                            // The bounds are only compared with: equal values (either zero sign).
-                            assert!(got[0] == want[0] && got[1] == want[1], "bounds {axis} ({i}, {j}, {k})");
-                            assert_eq!(got[2].to_bits(), want[2].to_bits(), "Σ w·phi {axis} ({i}, {j}, {k})");
-                            assert_eq!(got[3].to_bits(), want[3].to_bits(), "Σ w·old {axis} ({i}, {j}, {k})");
+        for m in 0..8 {
+            let periodic = [m & 1 != 0, m & 2 != 0, m & 4 != 0];
+            let (sv, so) = (VelocitySampler::new(&v, periodic), VelocitySampler::new(&old, periodic));
+            for dt in [0.04f32, -0.04, 0.3] {
+                for axis in 0..3 {
+                    let s = dims.face_shape(axis);
+                    let n8 = s[0] / 8 * 8;
+                    st8.resize(n8, [0.0f32; 4]);
+                    for k in 0..s[2] {
+                        for j in 0..s[1] {
+                            if !sv.departure_stencils_row8(&so, &phi.c[axis], axis, j, k, dt, &mut st8) {
+                                return;
+                            }
+                            for (i, got) in st8.iter().enumerate() {
+                                let xb = backtrace(&sv, dims.face_pos(axis, i, j, k), dt);
+                                let st = trilinear_stencil(&dims, axis, xb, periodic);
+                                let want = stencil_bounds_and_sums(&st, &old.c[axis], &phi.c[axis]);
+                                let at = format!("{periodic:?} dt {dt} axis {axis} ({i}, {j}, {k})");
+                                // The bounds are only compared with: equal values (either zero sign).
+                                assert!(got[0] == want[0] && got[1] == want[1], "bounds {at}");
+                                assert_eq!(got[2].to_bits(), want[2].to_bits(), "Σ w·phi {at}");
+                                assert_eq!(got[3].to_bits(), want[3].to_bits(), "Σ w·old {at}");
+                            }
                         }
                     }
                 }

@@ -5,7 +5,8 @@
 #![cfg(target_arch = "x86_64")]
 
 use super::catmull_rom_avx2::cubic8_soa;
-use super::{FaceRow, Interp, VelocitySampler};
+use super::periodic_avx2::{one_by_one8, pairs8, Lattice8};
+use super::{stencil_bounds_and_sums, trilinear_stencil, FaceRow, Interp, VelocitySampler};
 
 impl VelocitySampler<'_> {
     /// Face and cell-centre `(index, fraction)` vectors of eight points (`x[b]`: their
@@ -72,6 +73,9 @@ impl VelocitySampler<'_> {
         x: [std::arch::x86_64::__m256; 3],
     ) -> std::arch::x86_64::__m256 {
         use std::arch::x86_64::*;
+        if !self.fast {
+            return self.component8_periodic(axis, x);
+        }
         let [n0, n1, _] = self.n;
         let (fi, ft, ci, ct) = self.coords8(x);
         let pick = |b: usize| if b == axis { (fi[b], ft[b]) } else { (ci[b], ct[b]) };
@@ -89,9 +93,9 @@ impl VelocitySampler<'_> {
     }
 
     /// # Safety
-    /// The CPU must support AVX2, and `self.fast` must hold (no periodic axis, ≥ 2 cells per axis,
-    /// component lengths checked in `new`, indices within i32): the clamps then keep every gathered
-    /// index inside its component.
+    /// The CPU must support AVX2, and the sampler must report [`Self::simd8`] (≥ 2 cells per
+    /// axis, component lengths checked in `new`, indices within i32): the clamps and the periodic
+    /// wraps then keep every gathered index inside its component.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn sample8_avx2(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
@@ -112,6 +116,9 @@ impl VelocitySampler<'_> {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn sample8_soa(&self, x: [std::arch::x86_64::__m256; 3]) -> [std::arch::x86_64::__m256; 3] {
         use std::arch::x86_64::*;
+        if !self.fast {
+            return self.sample8_periodic(x);
+        }
         let [n0, n1, _] = self.n;
         let (fi, ft, ci, ct) = self.coords8(x);
         let mul = |a: __m256i, k: usize| _mm256_mullo_epi32(a, _mm256_set1_epi32(k as i32));
@@ -199,23 +206,8 @@ pub(super) unsafe fn tri8(
         let y1 = lerp(x_lerp(sxy), x_lerp(sxy + sx), t[1]);
         return lerp(y0, y1, t[2]);
     }
-    // The two x-neighbours `f[q]`, `f[q + 1]` of each lane in one 8-byte gather element (half the
-    // gathered elements of two 4-byte gathers), then split into the lower and upper values.
-    let pairs = |off: usize| {
-        let idx = _mm256_add_epi32(base, _mm256_set1_epi32(off as i32));
-        let lo = _mm256_i32gather_pd::<4>(p as *const f64, _mm256_castsi256_si128(idx));
-        let hi = _mm256_i32gather_pd::<4>(p as *const f64, _mm256_extracti128_si256::<1>(idx));
-        let (lo, hi) = (_mm256_castpd_ps(lo), _mm256_castpd_ps(hi));
-        // [a0 a1 a4 a5 | a2 a3 a6 a7] and the same for b, then 64-bit blocks back in lane order.
-        let a = _mm256_castps_pd(_mm256_shuffle_ps::<0b10_00_10_00>(lo, hi));
-        let b = _mm256_castps_pd(_mm256_shuffle_ps::<0b11_01_11_01>(lo, hi));
-        (
-            _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(a)),
-            _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(b)),
-        )
-    };
     let x_lerp = |off: usize| {
-        let (a, b) = pairs(off);
+        let (a, b) = pairs8(p, _mm256_add_epi32(base, _mm256_set1_epi32(off as i32)));
         lerp(a, b, t[0])
     };
     let y0 = lerp(x_lerp(0), x_lerp(sx), t[1]);
@@ -357,50 +349,73 @@ pub(super) unsafe fn departure_stencils_row8_avx2(
     dt: f32,
     out: &mut [[f32; 4]],
 ) {
-    use std::arch::x86_64::*;
-    let splat = _mm256_set1_ps;
     let centres = RowCentres::new(axis, j, k, vel.dx());
-    let [n0, n1, _] = old.n;
-    let sx = n0 + usize::from(axis == 0);
-    let sxy = sx * (n1 + usize::from(axis == 1));
-    let corners = [0, 1, sx, sx + 1, sxy, sxy + 1, sxy + sx, sxy + sx + 1];
-    let (f_old, f_phi) = (old.vel.c[axis].as_ptr(), phi.as_ptr());
     for i0 in (0..out.len()).step_by(8) {
         let x = centres.at(i0);
         let xb = departure8(vel, x, vel.sample8_soa(x), dt);
-        // `trilinear_stencil` at xb: the corners in its order, weights (wi·wj)·wk.
-        let (fi, ft, ci, ct) = old.coords8(xb);
-        let pick = |b: usize| if b == axis { (fi[b], ft[b]) } else { (ci[b], ct[b]) };
-        let ((ia, ta), (ib, tb), (ic, tc)) = (pick(0), pick(1), pick(2));
-        let base = _mm256_add_epi32(
+        let r = match old.lattice8(xb) {
+            Some(lat) => stencil8(old, phi, axis, &lat),
+            None => one_by_one8(xb, |p| {
+                let dims = &old.vel.dims;
+                stencil_bounds_and_sums(&trilinear_stencil(dims, axis, p, old.periodic), &old.vel.c[axis], phi)
+            }),
+        };
+        for l in 0..8 {
+            out[i0 + l] = [r[0][l], r[1][l], r[2][l], r[3][l]];
+        }
+    }
+}
+
+/// `[min, max]` of the eight `old` values of component `axis` around eight points (their lattice
+/// coordinates `lat`), `Σ w·phi` and `Σ w·old` over the corners in [`trilinear_stencil`]'s order
+/// with its weights `(wi·wj)·wk`, as [`stencil_bounds_and_sums`]: `out[c][l]` for point `l`.
+///
+/// # Safety
+/// The CPU must support AVX2, `old` must report [`VelocitySampler::simd8`], `lat` must come from
+/// its [`VelocitySampler::lattice8`] and `phi` must hold as many faces as component `axis`.
+#[target_feature(enable = "avx2")]
+unsafe fn stencil8(old: &VelocitySampler, phi: &[f32], axis: usize, lat: &Lattice8) -> [[f32; 8]; 4] {
+    use std::arch::x86_64::*;
+    let splat = _mm256_set1_ps;
+    let [n0, n1, _] = old.n;
+    let sx = n0 + usize::from(axis == 0);
+    let sxy = sx * (n1 + usize::from(axis == 1));
+    let (face, centre) = lat;
+    let pick = |b: usize| if b == axis { face[b] } else { centre[b] };
+    let l = [pick(0), pick(1), pick(2)];
+    let (f_old, f_phi) = (old.vel.c[axis].as_ptr(), phi.as_ptr());
+    let one = splat(1.0);
+    let corner = |b: usize, d: usize| {
+        if d == 0 {
+            (l[b].lo, _mm256_sub_ps(one, l[b].t))
+        } else {
+            (l[b].hi, l[b].t)
+        }
+    };
+    let mut lo = splat(f32::INFINITY);
+    let mut hi = splat(f32::NEG_INFINITY);
+    let mut s_phi = _mm256_setzero_ps();
+    // An iterator's sum of f32 starts from −0.0, the loop's sum from 0.0.
+    let mut s_old = splat(-0.0);
+    for q in 0..8 {
+        let ((ia, wa), (ib, wb), (ic, wc)) = (corner(0, q & 1), corner(1, (q >> 1) & 1), corner(2, q >> 2));
+        let w = _mm256_mul_ps(_mm256_mul_ps(wa, wb), wc);
+        let idx = _mm256_add_epi32(
             ia,
             _mm256_add_epi32(
                 _mm256_mullo_epi32(ib, _mm256_set1_epi32(sx as i32)),
                 _mm256_mullo_epi32(ic, _mm256_set1_epi32(sxy as i32)),
             ),
         );
-        let one = splat(1.0);
-        let w1 = |t: __m256, d: usize| if d == 0 { _mm256_sub_ps(one, t) } else { t };
-        let mut lo = splat(f32::INFINITY);
-        let mut hi = splat(f32::NEG_INFINITY);
-        let mut s_phi = _mm256_setzero_ps();
-        // An iterator's sum of f32 starts from −0.0, the loop's sum from 0.0.
-        let mut s_old = splat(-0.0);
-        for (q, &off) in corners.iter().enumerate() {
-            let w = _mm256_mul_ps(_mm256_mul_ps(w1(ta, q & 1), w1(tb, (q >> 1) & 1)), w1(tc, q >> 2));
-            let idx = _mm256_add_epi32(base, _mm256_set1_epi32(off as i32));
-            let v = _mm256_i32gather_ps::<4>(f_old, idx);
-            lo = _mm256_min_ps(v, lo);
-            hi = _mm256_max_ps(v, hi);
-            s_phi = _mm256_add_ps(s_phi, _mm256_mul_ps(w, _mm256_i32gather_ps::<4>(f_phi, idx)));
-            s_old = _mm256_add_ps(s_old, _mm256_mul_ps(w, v));
-        }
-        let mut r = [[0.0f32; 8]; 4];
-        for (o, v) in r.iter_mut().zip([lo, hi, s_phi, s_old]) {
-            _mm256_storeu_ps(o.as_mut_ptr(), v);
-        }
-        for l in 0..8 {
-            out[i0 + l] = [r[0][l], r[1][l], r[2][l], r[3][l]];
-        }
+        let v = _mm256_i32gather_ps::<4>(f_old, idx);
+        lo = _mm256_min_ps(v, lo);
+        hi = _mm256_max_ps(v, hi);
+        s_phi = _mm256_add_ps(s_phi, _mm256_mul_ps(w, _mm256_i32gather_ps::<4>(f_phi, idx)));
+        s_old = _mm256_add_ps(s_old, _mm256_mul_ps(w, v));
     }
+    let mut r = [[0.0f32; 8]; 4];
+    for (o, v) in r.iter_mut().zip([lo, hi, s_phi, s_old]) {
+        _mm256_storeu_ps(o.as_mut_ptr(), v);
+    }
+    r
 }

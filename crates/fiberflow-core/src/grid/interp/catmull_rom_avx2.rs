@@ -8,9 +8,15 @@
 //!   faces to neighbouring points): each of the 16 rows is four unaligned 8-wide loads;
 //! - x-stencils inside the lattice but not consecutive: per row, eight 4-wide loads transposed
 //!   into the four tap vectors;
-//! - an x-stencil clamped at a wall (nodes repeated): gathers.
+//! - an x-stencil clamped at a wall (nodes repeated) or wrapped across a periodic seam: gathers.
+//!
+//! On a periodic axis each lane's coordinate wraps as the scalar path's `rem_euclid` does and
+//! its four nodes are taken modulo the cell count; a lane more than a period outside the box
+//! sends its batch of eight down the scalar path.
 #![cfg(target_arch = "x86_64")]
 
+use super::catmull_rom::sample_cubic;
+use super::periodic_avx2::{all8 as all, one_by_one8, one_period8};
 use super::VelocitySampler;
 use std::arch::x86_64::*;
 
@@ -47,6 +53,35 @@ unsafe fn axis8(g: __m256, n_nodes: usize) -> ([__m256i; 4], __m256i, [__m256; 4
     (idx, i0, weights8(t))
 }
 
+/// The four node indices (modulo `n`), the lower node and the Catmull–Rom weights of eight
+/// lattice coordinates `g` along a periodic axis of `n ≥ 2` cells: `g` wrapped into `[0, n)` as
+/// `rem_euclid` wraps it (`g + n` below the box, exactly −0 at `g = −n`; `g − n`, exact, above).
+/// `None` if a lane lies more than a period outside.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[target_feature(enable = "avx2")]
+unsafe fn axis8_periodic(g: __m256, n: usize) -> Option<([__m256i; 4], __m256i, [__m256; 4])> {
+    let nv = _mm256_set1_ps(n as f32);
+    let (g, inside, below) = one_period8(g, n as f32)?;
+    let up = _mm256_blendv_ps(
+        _mm256_add_ps(g, nv),
+        _mm256_set1_ps(-0.0),
+        _mm256_cmp_ps::<_CMP_EQ_OQ>(g, _mm256_set1_ps(-(n as f32))),
+    );
+    let g = _mm256_blendv_ps(_mm256_blendv_ps(_mm256_sub_ps(g, nv), up, below), g, inside);
+    let ni = _mm256_set1_epi32(n as i32);
+    let i0 = _mm256_min_epi32(_mm256_cvttps_epi32(g), _mm256_sub_epi32(ni, _mm256_set1_epi32(1)));
+    let t = _mm256_sub_ps(g, _mm256_cvtepi32_ps(i0));
+    // i mod n for i ∈ [−1, n + 1) (n ≥ 2): add n below 0, subtract it from n up.
+    let wrap = |i: __m256i| {
+        let i = _mm256_add_epi32(i, _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), i), ni));
+        _mm256_sub_epi32(i, _mm256_andnot_si256(_mm256_cmpgt_epi32(ni, i), ni))
+    };
+    let idx = [-1, 0, 1, 2].map(|q| wrap(_mm256_add_epi32(i0, _mm256_set1_epi32(q))));
+    Some((idx, i0, weights8(t)))
+}
+
 /// [`super::catmull_rom::weights`] in lanes, the same operations in the same order.
 ///
 /// # Safety
@@ -63,15 +98,6 @@ unsafe fn weights8(t: __m256) -> [__m256; 4] {
         mul(c(0.5), add(add(mul(c(-3.0), t3), mul(c(4.0), t2)), t)),
         mul(c(0.5), sub(t3, t2)),
     ]
-}
-
-/// Whether every lane of `m` (a comparison result) is set.
-///
-/// # Safety
-/// The CPU must support AVX2.
-#[target_feature(enable = "avx2")]
-unsafe fn all(m: __m256i) -> bool {
-    _mm256_movemask_epi8(m) == -1
 }
 
 /// Lane 0 of `v` in every lane.
@@ -121,9 +147,9 @@ unsafe fn combine<F: Fn(usize, usize) -> [__m256; 4]>(w: &[[__m256; 4]; 3], taps
 /// coordinates in lanes).
 ///
 /// # Safety
-/// The CPU must support AVX2 and `q` must report [`VelocitySampler::simd8`] (no periodic axis,
-/// ≥ 2 cells per axis, component lengths checked, indices within i32): the clamps then keep every
-/// loaded index inside the component.
+/// The CPU must support AVX2 and `q` must report [`VelocitySampler::simd8`] (≥ 2 cells per axis,
+/// component lengths checked, indices within i32): the clamps and wraps then keep every loaded
+/// index inside the component.
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn cubic8_soa(q: &VelocitySampler, axis: usize, x: [__m256; 3]) -> __m256 {
     let d = &q.vel.dims;
@@ -141,14 +167,25 @@ pub(super) unsafe fn cubic8_soa(q: &VelocitySampler, axis: usize, x: [__m256; 3]
         } else {
             _mm256_sub_ps(g, _mm256_set1_ps(0.5))
         };
-        (idx[b], i0[b], w[b]) = axis8(g, s[b]);
+        (idx[b], i0[b], w[b]) = if q.periodic[b] {
+            match axis8_periodic(g, d.n[b]) {
+                Some(a) => a,
+                None => {
+                    let v = one_by_one8(x, |p| [sample_cubic(f, d, axis, p, q.periodic)]);
+                    return _mm256_loadu_ps(v[0].as_ptr());
+                }
+            }
+        } else {
+            axis8(g, s[b])
+        };
     }
     let (sx, sxy) = (s[0] as i32, (s[0] * s[1]) as i32);
     let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    // Inside: every x-stencil i0 − 1 ..= i0 + 2 lies in the lattice, i.e. 1 ≤ i0 ≤ s0 − 3.
+    // Inside: every x-stencil is i0 − 1 ..= i0 + 2, neither clamped at a wall nor wrapped.
+    let one = _mm256_set1_epi32(1);
     let inside = all(_mm256_and_si256(
-        _mm256_cmpgt_epi32(i0[0], _mm256_setzero_si256()),
-        _mm256_cmpgt_epi32(_mm256_set1_epi32(s[0] as i32 - 2), i0[0]),
+        _mm256_cmpeq_epi32(idx[0][0], _mm256_sub_epi32(i0[0], one)),
+        _mm256_cmpeq_epi32(idx[0][3], _mm256_add_epi32(i0[0], _mm256_set1_epi32(2))),
     ));
     let layout = if !inside {
         Layout::Gather

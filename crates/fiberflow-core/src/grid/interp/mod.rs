@@ -13,6 +13,8 @@ mod avx2;
 mod catmull_rom;
 #[cfg(target_arch = "x86_64")]
 mod catmull_rom_avx2;
+#[cfg(target_arch = "x86_64")]
+mod periodic_avx2;
 
 pub use catmull_rom::sample_cubic;
 
@@ -129,6 +131,21 @@ pub fn trilinear_stencil(dims: &GridDims, axis: usize, pos: [f32; 3], periodic: 
     out
 }
 
+/// `[min, max]` of the stencil's `old` values, `Σ w·q` (from 0, in the stencil's order) and
+/// `Σ w·old` (an iterator's sum): the departure-stencil bounds and sums of MacCormack and BFECC.
+#[inline]
+pub(crate) fn stencil_bounds_and_sums(st: &Stencil8, old: &[f32], q: &[f32]) -> [f32; 4] {
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    let mut sl = 0.0f32;
+    for &(n, w) in st {
+        let v = old[n as usize];
+        lo = lo.min(v);
+        hi = hi.max(v);
+        sl += w * q[n as usize];
+    }
+    [lo, hi, sl, st.iter().map(|&(n, w)| w * old[n as usize]).sum()]
+}
+
 /// Interpolate one face component at `pos` (the same weights as [`trilinear_stencil`]).
 #[inline]
 pub fn sample_face(field: &[f32], dims: &GridDims, axis: usize, pos: [f32; 3], periodic: [bool; 3]) -> f32 {
@@ -205,7 +222,8 @@ pub fn sample_velocity(vel: &MacVelocity, x: [f32; 3], periodic: [bool; 3]) -> [
 /// A velocity sampler set up once per stage: with no periodic axis and at least two cells along
 /// every axis (the common case) it takes a lean path whose eight corners are a base index plus
 /// constant strides, with every table (strides, clamps, `1/dx`) precomputed; otherwise it defers
-/// to [`sample_velocity`]. Both give the same trilinear interpolation.
+/// to [`sample_velocity`]. Both give the same trilinear interpolation. Eight points at a time
+/// take AVX2 on either, periodic axes wrapped per lane, wherever every axis has two cells.
 #[derive(Clone, Copy)]
 pub struct VelocitySampler<'a> {
     vel: &'a MacVelocity,
@@ -216,8 +234,8 @@ pub struct VelocitySampler<'a> {
     face_max: [f32; 3],
     centre_max: [f32; 3],
     n: [usize; 3],
-    /// The lean path may take eight points at once with AVX2 gathers (detected at run time;
-    /// the grid's faces must fit i32 indices).
+    /// Eight points at once may take AVX2 (detected at run time; ≥ 2 cells per axis, the
+    /// grid's faces must fit i32 indices).
     avx2: bool,
 }
 
@@ -236,7 +254,7 @@ impl<'a> VelocitySampler<'a> {
             face_max: d.n.map(|n| n as f32),
             centre_max: d.n.map(|n| (n - 1) as f32),
             n: d.n,
-            avx2: avx2_available() && (0..3).all(|a| d.faces(a) < i32::MAX as usize / 2),
+            avx2: avx2_available() && d.n.iter().all(|&n| n >= 2) && (0..3).all(|a| d.faces(a) < i32::MAX as usize / 2),
         }
     }
 
@@ -246,8 +264,8 @@ impl<'a> VelocitySampler<'a> {
     #[inline]
     pub fn sample8(&self, x: &[[f32; 3]; 8]) -> [[f32; 3]; 8] {
         #[cfg(target_arch = "x86_64")]
-        if self.fast && self.avx2 {
-            // SAFETY: AVX2 was detected at run time; `fast` gives the layout `sample8_avx2` needs.
+        if self.simd8() {
+            // SAFETY: AVX2 was detected at run time and `simd8` gives the layout `sample8_avx2` needs.
             return unsafe { self.sample8_avx2(x) };
         }
         x.map(|p| self.sample(p))
@@ -257,7 +275,7 @@ impl<'a> VelocitySampler<'a> {
     #[inline]
     pub fn component8(&self, axis: usize, x: &[[f32; 3]; 8]) -> [f32; 8] {
         #[cfg(target_arch = "x86_64")]
-        if self.fast && self.avx2 {
+        if self.simd8() {
             // SAFETY: as in `sample8`.
             return unsafe { self.component8_avx2(axis, x) };
         }
@@ -270,11 +288,11 @@ impl<'a> VelocitySampler<'a> {
         self.vel.dims.dx
     }
 
-    /// Whether the eight-lane AVX2 paths run (`Self::backtrace_row8`; AVX2 detected, lean
-    /// layout).
+    /// Whether the eight-lane AVX2 paths run (`Self::backtrace_row8`; AVX2 detected, ≥ 2 cells
+    /// per axis, periodic or not).
     #[inline]
     pub fn simd8(&self) -> bool {
-        cfg!(target_arch = "x86_64") && self.fast && self.avx2
+        cfg!(target_arch = "x86_64") && self.avx2
     }
 
     /// The first `out.len()` (a multiple of 8) faces of `row` advected semi-Lagrangian through
@@ -289,9 +307,8 @@ impl<'a> VelocitySampler<'a> {
         let n = out.len();
         #[cfg(target_arch = "x86_64")]
         if self.simd8() && q.simd8() && row.u1.len() >= n && row.qa.len() >= n && row.fixed.len() >= n {
-            // SAFETY: `simd8` says AVX2 is there and both samplers take the lean layout (no
-            // periodic axis, ≥ 2 cells per axis, component lengths checked); the row slices
-            // cover `out`.
+            // SAFETY: `simd8` says AVX2 is there and both samplers have ≥ 2 cells per axis and
+            // checked component lengths; the row slices cover `out`.
             unsafe { backtrace_row8_avx2(self, q, row, dt, interp, out) };
             return true;
         }
@@ -319,7 +336,7 @@ impl<'a> VelocitySampler<'a> {
         debug_assert_eq!(out.len() % 8, 0);
         #[cfg(target_arch = "x86_64")]
         if self.simd8() && old.simd8() && phi.len() == old.vel.c[axis].len() {
-            // SAFETY: `simd8` says AVX2 is there and both samplers take the lean layout; `phi`
+            // SAFETY: `simd8` says AVX2 is there and both samplers have ≥ 2 cells per axis; `phi`
             // has the component's shape.
             unsafe { avx2::departure_stencils_row8_avx2(self, old, phi, axis, j, k, dt, out) };
             return true;
