@@ -14,7 +14,8 @@
 //! default, trilinear and MacCormack advection alternating: median full step and advection stage.
 //!
 //! Run: `cargo bench -p fiberflow-core --bench fluid` (optionally `-- 32 64` to pick sizes;
-//! `-- advection 64` runs only the two alternating scheme comparisons, plume and periodic box).
+//! `-- advection 64` runs only the two alternating scheme comparisons, plume and periodic box,
+//! without the flux-form and explicit schemes).
 use fiberflow_core::fluid::advect::semi_lagrangian::backtrace_from;
 use fiberflow_core::fluid::crank_nicolson::ViscousTimeScheme;
 use fiberflow_core::fluid::{AdvectionScheme, PressureSolver};
@@ -33,7 +34,7 @@ fn main() {
     let sizes = if sizes.is_empty() { vec![32, 64, 128] } else { sizes };
     if std::env::args().any(|a| a == "advection") {
         for n in sizes {
-            schemes(n, smoke_plume_dt(n));
+            schemes(n, smoke_plume_dt(n), true);
             periodic_box(n);
         }
         return;
@@ -139,7 +140,7 @@ fn main() {
             },
             t0.elapsed().as_secs_f64() * 1e3
         );
-        schemes(n, dt);
+        schemes(n, dt, false);
         advection_split(&sim.state.fluid.vel, &sim.geometry.masks.fixed, dt);
         periodic_box(n);
     }
@@ -258,9 +259,10 @@ fn advection_split(vel: &MacVelocity, fixed: &[Vec<u8>; 3], dt: f32) {
     }
 }
 
-/// Every advection scheme on the plume, one step of each in turn so that machine noise hits all
-/// alike: median full step and advection stage (ms).
-fn schemes(n: usize, dt: f32) {
+/// Every advection scheme on the plume (`semi_lagrangian_only`: the semi-Lagrangian family), one
+/// step of each in turn so that machine noise hits all alike: median full step and advection
+/// stage (ms).
+fn schemes(n: usize, dt: f32, semi_lagrangian_only: bool) {
     let variants: [(&str, AdvectionScheme, ViscousTimeScheme); 7] = [
         (
             "semi_lagrangian",
@@ -294,10 +296,16 @@ fn schemes(n: usize, dt: f32) {
             ViscousTimeScheme::BackwardEuler,
         ),
     ];
+    let skipped = |a: AdvectionScheme| {
+        semi_lagrangian_only && matches!(a, AdvectionScheme::Conservative | AdvectionScheme::FosterMetaxas)
+    };
     // A scheme that refuses the plume's time step (Foster–Metaxas past its CFL limit) is dropped.
     let mut sims: Vec<Option<Simulation>> = variants
         .iter()
         .map(|&(_, a, v)| {
+            if skipped(a) {
+                return None;
+            }
             let mut p = smoke_plume(n);
             p.fluid.advection = a;
             p.fluid.viscous_time = v;
@@ -325,7 +333,9 @@ fn schemes(n: usize, dt: f32) {
     let plain = median(adv[0].clone());
     for (i, (name, ..)) in variants.iter().enumerate() {
         if sims[i].is_none() {
-            println!("  {name:<24} refused the plume's time step");
+            if !skipped(variants[i].1) {
+                println!("  {name:<24} refused the plume's time step");
+            }
             continue;
         }
         let a = median(adv[i].clone());
