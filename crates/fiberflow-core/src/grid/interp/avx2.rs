@@ -385,28 +385,28 @@ unsafe fn stencil8(old: &VelocitySampler, phi: &[f32], axis: usize, lat: &Lattic
     let l = [pick(0), pick(1), pick(2)];
     let (f_old, f_phi) = (old.vel.c[axis].as_ptr(), phi.as_ptr());
     let one = splat(1.0);
-    let corner = |b: usize, d: usize| {
-        if d == 0 {
-            (l[b].lo, _mm256_sub_ps(one, l[b].t))
-        } else {
-            (l[b].hi, l[b].t)
-        }
+    // Per axis: the lower and upper node's offset (times the axis's stride) and weight.
+    let stride = |v: __m256i, s: usize| _mm256_mullo_epi32(v, _mm256_set1_epi32(s as i32));
+    let ends = |b: usize, s: usize| {
+        [
+            (stride(l[b].lo, s), _mm256_sub_ps(one, l[b].t)),
+            (stride(l[b].hi, s), l[b].t),
+        ]
     };
+    let (ea, eb, ec) = (
+        [(l[0].lo, _mm256_sub_ps(one, l[0].t)), (l[0].hi, l[0].t)],
+        ends(1, sx),
+        ends(2, sxy),
+    );
     let mut lo = splat(f32::INFINITY);
     let mut hi = splat(f32::NEG_INFINITY);
     let mut s_phi = _mm256_setzero_ps();
     // An iterator's sum of f32 starts from −0.0, the loop's sum from 0.0.
     let mut s_old = splat(-0.0);
     for q in 0..8 {
-        let ((ia, wa), (ib, wb), (ic, wc)) = (corner(0, q & 1), corner(1, (q >> 1) & 1), corner(2, q >> 2));
+        let ((ia, wa), (ib, wb), (ic, wc)) = (ea[q & 1], eb[(q >> 1) & 1], ec[q >> 2]);
         let w = _mm256_mul_ps(_mm256_mul_ps(wa, wb), wc);
-        let idx = _mm256_add_epi32(
-            ia,
-            _mm256_add_epi32(
-                _mm256_mullo_epi32(ib, _mm256_set1_epi32(sx as i32)),
-                _mm256_mullo_epi32(ic, _mm256_set1_epi32(sxy as i32)),
-            ),
-        );
+        let idx = _mm256_add_epi32(ia, _mm256_add_epi32(ib, ic));
         let v = _mm256_i32gather_ps::<4>(f_old, idx);
         lo = _mm256_min_ps(v, lo);
         hi = _mm256_max_ps(v, hi);

@@ -73,7 +73,7 @@ unsafe fn axis8_periodic(g: __m256, n: usize) -> Option<([__m256i; 4], __m256i, 
     let ni = _mm256_set1_epi32(n as i32);
     let i0 = _mm256_min_epi32(_mm256_cvttps_epi32(g), _mm256_sub_epi32(ni, _mm256_set1_epi32(1)));
     let t = _mm256_sub_ps(g, _mm256_cvtepi32_ps(i0));
-    // i mod n for i ∈ [−1, n + 1) (n ≥ 2): add n below 0, subtract it from n up.
+    // i mod n for i ∈ [−1, n + 1] (n ≥ 2): add n below 0, subtract it from n up.
     let wrap = |i: __m256i| {
         let i = _mm256_add_epi32(i, _mm256_and_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), i), ni));
         _mm256_sub_epi32(i, _mm256_andnot_si256(_mm256_cmpgt_epi32(ni, i), ni))
