@@ -178,7 +178,7 @@ pub(super) unsafe fn lanes8(p: &[[f32; 3]]) -> [std::arch::x86_64::__m256; 3] {
     ]
 }
 
-/// [`tri`] for eight lanes: the corners of `f` at `base` + the corner strides, lerps in lane
+/// [`super::tri`] for eight lanes: the corners of `f` at `base` + the corner strides, lerps in lane
 /// order. Where the eight bases are consecutive (`base[l] = base[0] + l`, eight neighbouring
 /// points in one x-row of cells, the common case of a backtrace), each row of corners is two
 /// unaligned loads; otherwise gathers. The loaded values, and so the results, are the same.
