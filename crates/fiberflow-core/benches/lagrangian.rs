@@ -10,7 +10,8 @@
 //! shared machine the least disturbed estimate), and the fibers + coupling cost per particle of
 //! each law is printed against the constant law's.
 //!
-//! Run: `cargo bench -p fiberflow-core --bench lagrangian` (optionally `-- 32` to pick the size).
+//! Run: `cargo bench -p fiberflow-core --bench lagrangian` (optionally `-- 32` to pick the size;
+//! `-- 32 cylinder-only` runs the cylinder law's coupling stage alone 3000 times, for a profiler).
 use fiberflow_core::coupling::{DragLaw, Kernel};
 use fiberflow_core::fibers::{FiberIntegrator, FiberMaterial};
 use fiberflow_core::scenes::{smoke_plume, smoke_plume_dt};
@@ -149,6 +150,19 @@ fn main() {
         tangential_cd: None,
     };
     let imp = FiberIntegrator::ImplicitEuler;
+    if std::env::args().any(|a| a == "cylinder-only") {
+        // For a profiler: the cylinder law's coupling stage alone, 3000 times.
+        let mut sim = scene(n, Kernel::Trilinear, cylinder, true, imp, true);
+        measure(&mut sim, dt, 5, 1);
+        let (med, min) = coupling_alone(&mut sim, dt, 3000);
+        let particles = sim.state.fibers.particle_count() as f64;
+        println!(
+            "cylinder coupling alone: median {:.3} µs per particle, min {:.3}",
+            med * 1e3 / particles,
+            min * 1e3 / particles
+        );
+        return;
+    }
     let mut constant_cost: Option<(f64, f64)> = None;
     for (kernel, drag, shared, integrator) in [
         (Kernel::Trilinear, DragLaw::SlenderBody, false, imp),

@@ -36,6 +36,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod cylinder_drag;
+mod cylinder_relaxation;
 pub mod drag_laws;
 mod fast_math;
 pub mod immersed_boundary;
@@ -300,25 +301,26 @@ fn particle_drag(
     let (a, b) = fibers.neighbours(f, p);
     let d = sub(fibers.pos[b], fibers.pos[a]);
     let l = norm(d);
-    let t = if l > 0.0 {
-        [d[0] / l, d[1] / l, d[2] / l]
-    } else {
-        [0.0; 3]
+    let tangent = || {
+        if l > 0.0 {
+            [d[0] / l, d[1] / l, d[2] / l]
+        } else {
+            [0.0; 3]
+        }
     };
     let share = || fibers.length_share(f, p);
     match mat.drag {
-        DragLaw::Constant { c } => (c, c, t),
+        DragLaw::Constant { c } => (c, c, tangent()),
         DragLaw::SlenderBody => {
             let share = share();
             let (xi_par, xi_perp) = drag_laws::cox1970(mu, mat.radius, fiber_len);
-            (xi_par * share, xi_perp * share, t)
+            (xi_par * share, xi_perp * share, tangent())
         }
         DragLaw::Cylinder {
             normal_cd,
             tangential_cd,
         } => {
-            let wt = dot(w, t);
-            let wn = norm(sub(w, [wt * t[0], wt * t[1], wt * t[2]]));
+            let (t, wt, wn) = cylinder_split(d, l, w);
             let over = cylinder_drag::CylinderOverrides {
                 normal: normal_cd,
                 tangential: tangential_cd,
@@ -331,20 +333,35 @@ fn particle_drag(
                     &own
                 }
             };
+            // Per unit length, the particle's length share applied once at the end (the
+            // correction's `K c` takes it with the self-mobility).
             let share = share();
-            let law = |ut: f32, un: f32| {
-                let (c_par, c_perp) = cyl.secant(ut, un);
-                (c_par * share, c_perp * share)
-            };
+            let law = |ut: f32, un: f32| cyl.secant(ut, un);
             let (c_par, c_perp) = match undisturbed {
                 Some((load, mobility)) => {
-                    self_induced::undisturbed_coefficients(wt.abs(), wn, |speed| mobility.at(load, speed), law)
+                    self_induced::undisturbed_coefficients(wt, wn, |speed| mobility.at(load * share, speed), law)
                 }
-                None => law(wt.abs(), wn),
+                None => law(wt, wn),
             };
-            (c_par, c_perp, t)
+            (c_par * share, c_perp * share, t)
         }
     }
+}
+
+/// The cylinder law's unit tangent from the segment `d` of length `l` between the particle's
+/// neighbours (its reciprocal length taken once), and the tangential and normal speeds `|w·t|`,
+/// `|w − (w·t) t|` (m/s) of the relative velocity `w`.
+#[inline]
+fn cylinder_split(d: [f32; 3], l: f32, w: [f32; 3]) -> ([f32; 3], f32, f32) {
+    let t = if l > 0.0 {
+        let inv = 1.0 / l;
+        d.map(|x| x * inv)
+    } else {
+        [0.0; 3]
+    };
+    let wt = dot(w, t);
+    let wn = norm(sub(w, [wt * t[0], wt * t[1], wt * t[2]]));
+    (t, wt.abs(), wn)
 }
 
 /// The coupling stage: compute every particle's drag impulse over `dt` into `ws.impulse` and add
@@ -465,25 +482,6 @@ pub fn couple(
     stats
 }
 
-/// The weights of the three components in the direction of `w`, `w_a²/|w|²` (a third each when
-/// `w = 0`), for [`along`].
-#[inline]
-fn direction_weights(w: [f32; 3]) -> [f32; 3] {
-    let ww = dot(w, w);
-    if ww > 0.0 {
-        let inv = 1.0 / ww;
-        w.map(|x| x * x * inv)
-    } else {
-        [1.0 / 3.0; 3]
-    }
-}
-
-/// The per-component `share` weighted by the direction weights `q` ([`direction_weights`]).
-#[inline]
-fn along(share: [f32; 3], q: [f32; 3]) -> f32 {
-    q[0] * share[0] + q[1] * share[1] + q[2] * share[2]
-}
-
 /// Spread `−impulse/(dt·ρdx³)` of every particle onto the faces of `force` with its fiber's
 /// kernel (`cached`: the Peskin factors of each particle, empty when no fiber uses that kernel,
 /// and the trilinear stencils, empty when not computed);
@@ -561,13 +559,15 @@ fn spread_reaction(
 /// The drag impulse (N·s) over `dt` for drag coefficients `(c∥, c⊥)` (kg/s) along and across the
 /// unit tangent `t`, relative velocity `w = u − v` and `s = 1/m + 1/M` (1/kg) along and across
 /// `t` (across, `m` includes the added mass): each part of `w`
-/// relaxes exactly (`Exponential`) or is taken at its start (`Explicit`).
+/// relaxes exactly (`Exponential`) or is taken at its start (`Explicit`). `inv_s`: `1/s` when
+/// both parts of `s` are that one value (the shared fluid mass), computed once for the fiber.
 #[inline]
 fn drag_impulse(
     c: (f32, f32),
     t: [f32; 3],
     w: [f32; 3],
     s: (f32, f32),
+    inv_s: Option<f32>,
     integration: DragIntegration,
     dt: f32,
 ) -> [f32; 3] {
@@ -579,7 +579,11 @@ fn drag_impulse(
     let (g_par, g_perp) = match integration {
         DragIntegration::Explicit => (c_par * dt, c_perp * dt),
         DragIntegration::Exponential | DragIntegration::ExponentialWithForces => {
-            let g = |c: f32, s: f32| if s > 0.0 { -(-c * s * dt).exp_m1() / s } else { c * dt };
+            let g = |c: f32, s: f32| match inv_s {
+                _ if !(s > 0.0) => c * dt,
+                Some(inv) => -(-c * s * dt).exp_m1() * inv,
+                None => -(-c * s * dt).exp_m1() / s,
+            };
             (g(c_par, s_par), g(c_perp, s_perp))
         }
     };

@@ -3,14 +3,15 @@
 //! relaxation of [`super`] and, with `ExponentialWithForces`, the fiber's forced equilibrium.
 
 use super::{
-    along, cylinder_drag, direction_weights, drag_impulse, interpolate_with, particle_drag, self_induced,
-    shared_relaxation, CouplingParams, DragIntegration, DragLaw, Kernel,
+    cylinder_drag, cylinder_relaxation, drag_impulse, interpolate_with, particle_drag, self_induced, shared_relaxation,
+    CouplingParams, DragIntegration, DragLaw, Kernel,
 };
 use crate::fibers::added_mass::added_mass_of;
 use crate::fibers::{dot, sub, FiberSet};
 use crate::grid::peskin_delta::Peskin4Nodes;
 use crate::grid::MacVelocity;
 use crate::grid::Stencil8;
+use cylinder_relaxation::BLOCK;
 
 /// What every fiber's relaxation reads (the coupling stage's inputs).
 pub(super) struct FiberStage<'a> {
@@ -149,26 +150,16 @@ pub(super) fn fiber_impulses(
         }
     }
     let accel = mean_accelerations(st, f);
+    let inv_s_fiber = (s_fiber > 0.0).then(|| 1.0 / s_fiber);
     let self_mob = self_induced::SelfMobility::new(density, viscosity, vel.dims.dx, len);
-    for (q, (o, p)) in out.iter_mut().zip(r).enumerate() {
-        let (u, w2) = if shared || correct {
-            (*o, mob[q][0])
-        } else {
-            let node = (kernel == Kernel::Peskin4).then(|| Peskin4Nodes::new(&vel.dims, fib.pos[p], periodic));
-            if let Some(slot) = nd.get_mut(q) {
-                *slot = node;
-            }
-            interpolate_with(vel, kernel, fib.pos[p], periodic, node.as_ref(), None)
-        };
-        let w = sub(u, fib.vel[p]);
-        let self_load = correct.then(|| {
-            let m = &mob[q];
-            let q = direction_weights(w);
-            let (share, own) = (along([m[1], m[2], m[3]], q), along([m[4], m[5], m[6]], q));
-            (self_induced::line_factor(share, own, kernel), &self_mob)
-        });
-        let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w, self_load, cylinder.as_ref());
-        let (inv_m, inv_m_perp) = if constrained[p] {
+    // The impulse of particle `p` from its relative velocity `w`, fluid mobility factor `w2`,
+    // coefficients `c` and tangent `t`.
+    let forced = st.params.integration == DragIntegration::ExponentialWithForces;
+    let inv_s = inv_s_fiber.filter(|_| shared);
+    let impulse = |p: usize, w: [f32; 3], w2: f32, c: (f32, f32), t: [f32; 3]| {
+        // The particle's own inverse masses (across the axis with its added mass): in the
+        // relaxation unless the fluid mass is shared, and in the forced equilibrium.
+        let (inv_m, inv_m_perp) = if constrained[p] || (shared && !forced) {
             (0.0, 0.0)
         } else {
             let m_a = added_mass_of(fib, f, p, density);
@@ -180,12 +171,45 @@ pub(super) fn fiber_impulses(
         } else {
             (inv_m + inv_big_m, inv_m_perp + inv_big_m)
         };
-        *o = drag_impulse((c_par, c_perp), t, w, s, st.params.integration, dt);
-        if st.params.integration == DragIntegration::ExponentialWithForces && inv_m > 0.0 {
-            let extra = toward_forced_equilibrium((c_par, c_perp), s, (inv_m, inv_m_perp), t, accel, dt);
+        let mut o = drag_impulse(c, t, w, s, inv_s, st.params.integration, dt);
+        if forced && inv_m > 0.0 {
+            let extra = toward_forced_equilibrium(c, s, (inv_m, inv_m_perp), t, accel, dt);
             for a in 0..3 {
                 o[a] += extra[a];
             }
         }
+        o
+    };
+    if let (true, Some(law), 2..) = (correct, cylinder.as_ref(), r.len()) {
+        // The cylinder law with the correction: a block of particles at a time, stage by stage.
+        let mut block = [((0.0f32, 0.0f32), [0.0f32; 3]); BLOCK];
+        for (b, (chunk, mob)) in out.chunks_mut(BLOCK).zip(mob.chunks(BLOCK)).enumerate() {
+            let (first, n) = (r.start + b * BLOCK, chunk.len());
+            let mut w = [[0.0f32; 3]; BLOCK];
+            for i in 0..n {
+                w[i] = sub(chunk[i], fib.vel[first + i]);
+            }
+            let coefficients = &mut block[..n];
+            cylinder_relaxation::block_coefficients(fib, f, first, &w[..n], mob, kernel, law, &self_mob, coefficients);
+            for i in 0..n {
+                let (c, t) = block[i];
+                chunk[i] = impulse(first + i, w[i], mob[i][0], c, t);
+            }
+        }
+        return;
+    }
+    for (q, (o, p)) in out.iter_mut().zip(r).enumerate() {
+        let (u, w2) = if shared || correct {
+            (*o, mob[q][0])
+        } else {
+            let node = (kernel == Kernel::Peskin4).then(|| Peskin4Nodes::new(&vel.dims, fib.pos[p], periodic));
+            if let Some(slot) = nd.get_mut(q) {
+                *slot = node;
+            }
+            interpolate_with(vel, kernel, fib.pos[p], periodic, node.as_ref(), None)
+        };
+        let w = sub(u, fib.vel[p]);
+        let (c_par, c_perp, t) = particle_drag(fib, f, p, density, viscosity, len, w, None, cylinder.as_ref());
+        *o = impulse(p, w, w2, (c_par, c_perp), t);
     }
 }

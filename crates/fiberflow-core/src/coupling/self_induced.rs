@@ -116,6 +116,10 @@ pub fn creeping_width(x: f32) -> f32 {
 pub struct SelfMobility {
     /// `1/(4π ρ dx σ)`.
     pre: f32,
+    /// `κ₀ pre σ/ν` (s/(kg·m)): the prefactor of [`Self::at`] in the kernel Reynolds number.
+    pre_re: f32,
+    /// `σ/ν` (s/m): the kernel Reynolds number `Re_σ = y` per unit speed.
+    sigma_over_nu: f32,
     /// `ν/σ` (m/s): `x = 1/Re_σ` is this over the speed.
     nu_over_sigma: f32,
     /// `ν/L`: below this speed the Oseen length exceeds the fiber and the fiber's length cuts
@@ -128,8 +132,12 @@ impl SelfMobility {
     /// viscosity `nu`.
     pub fn new(rho: f32, nu: f32, dx: f32, len: f32) -> Self {
         let sigma = SIGMA_OVER_DX * dx;
+        let pre = 1.0 / (4.0 * std::f32::consts::PI * rho * dx * sigma);
+        let sigma_over_nu = if nu > 0.0 { sigma / nu } else { 0.0 };
         Self {
-            pre: 1.0 / (4.0 * std::f32::consts::PI * rho * dx * sigma),
+            pre,
+            pre_re: KAPPA0 * pre * sigma_over_nu,
+            sigma_over_nu,
             nu_over_sigma: nu / sigma,
             floor_speed: if len > 0.0 { nu / len } else { 0.0 },
         }
@@ -137,14 +145,30 @@ impl SelfMobility {
 
     /// `K` (m/s per N) of a particle with line factor `share` ([`line_factor`]) at undisturbed
     /// relative speed `speed` (m/s).
+    ///
+    /// [`kernel_phi_over_x`] over the speed, written in the kernel Reynolds number `y = Re_σ`
+    /// (`x = 1/y`) so that its three divisions become two:
+    /// `K = share pre κ₀ (σ/ν) N ln(v)/(y (v − 1)(3 + y)(½y² + β₀))`,
+    /// `v = 1 ⊕ κ₀(½y² + 1)/(y(½y² + β₀))`, `N = 3(½y² + 1) + (√(2π)/κ₀) y (½y² + β₀)`,
+    /// `β₀` = [`CREEPING_WIDTH`] (`ln(v)/(v − 1)` → 1 where `v` rounds to 1). Beyond `Re_σ = 10⁶`
+    /// (and without viscosity), where `y⁴` would near the f32 range, the form in `x`.
     #[inline]
     pub fn at(&self, share: f32, speed: f32) -> f32 {
         let u = speed.max(self.floor_speed);
         if u <= 0.0 {
             return 0.0;
         }
-        let inv_u = 1.0 / u;
-        share * self.pre * inv_u * kernel_phi_over_x(self.nu_over_sigma * inv_u)
+        let y = u * self.sigma_over_nu;
+        if !(y > 0.0 && y <= 1e6) {
+            return share * self.pre / u * kernel_phi_over_x(self.nu_over_sigma / u);
+        }
+        let h = 0.5 * y * y;
+        let (num, den) = (h + CREEPING_WIDTH, h + 1.0);
+        let kx = KAPPA0 * den / (y * num);
+        let v = 1.0 + kx;
+        let n = 3.0 * den + INERTIAL * y * num;
+        let (log, arg) = if v > 1.0 { (v.ln(), v - 1.0) } else { (1.0, 1.0) };
+        share * self.pre_re * n * log / (y * arg * (3.0 + y) * num)
     }
 }
 
@@ -152,13 +176,38 @@ impl SelfMobility {
 /// overlap `own` (`s_p`) along the force, for `kernel` (`s̄`: `(2/3)³` trilinear, `(3/8)³` Peskin).
 #[inline]
 pub fn line_factor(share: f32, own: f32, kernel: super::Kernel) -> f32 {
-    let mean_own = match kernel {
-        super::Kernel::Trilinear => 8.0 / 27.0,
-        super::Kernel::Peskin4 => 27.0 / 512.0,
-    };
     // n_p (s_p/s̄)^½ = (S_p/s_p)(s_p/s̄)^½ = S_p/(s_p s̄)^½.
     if own > 0.0 {
-        share / (own * mean_own).sqrt()
+        share / (own * mean_own(kernel)).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The kernel's mean own overlap `s̄ = Σ_f w_f²` per component.
+#[inline]
+fn mean_own(kernel: super::Kernel) -> f32 {
+    match kernel {
+        super::Kernel::Trilinear => 8.0 / 27.0,
+        super::Kernel::Peskin4 => 27.0 / 512.0,
+    }
+}
+
+/// [`line_factor`] along the relative velocity `w`: the per-component overlaps `share`, `own`
+/// weighted by the direction weights `q_a = w_a²/|w|²` (a third each when `|w|` is below
+/// 10⁻¹⁵ m/s), `Σ q_a S_a/(Σ q_a s_a s̄)^½ = Σ w_a² S_a/(|w|² Σ w_a² s_a s̄)^½`: one division
+/// and one square root.
+#[inline]
+pub fn line_factor_along(w: [f32; 3], share: [f32; 3], own: [f32; 3], kernel: super::Kernel) -> f32 {
+    let mut q = w.map(|x| x * x);
+    let mut ww = q[0] + q[1] + q[2];
+    if !(ww > 1e-30) {
+        (q, ww) = ([1.0; 3], 3.0);
+    }
+    let s = q[0] * share[0] + q[1] * share[1] + q[2] * share[2];
+    let o = q[0] * own[0] + q[1] * own[1] + q[2] * own[2];
+    if o > 0.0 {
+        s / (ww * o * mean_own(kernel)).sqrt()
     } else {
         0.0
     }
@@ -177,7 +226,7 @@ fn amplifications(kc: (f32, f32)) -> (f32, f32) {
 /// the undisturbed velocity. `law(wt, wn)` gives the law's secant coefficients at relative
 /// speeds `wt`, `wn`; `mobility(speed)` the self-mobility (m/s per N) when the kernel's fluid
 /// crosses it at `speed`, the undisturbed relative speed (the interpolated one at the first
-/// evaluation).
+/// evaluation). The two sweeps are [`first_sweep`] and [`second_sweep`].
 #[inline]
 pub fn undisturbed_coefficients(
     wt: f32,
@@ -185,32 +234,54 @@ pub fn undisturbed_coefficients(
     mobility: impl Fn(f32) -> f32,
     law: impl Fn(f32, f32) -> (f32, f32),
 ) -> (f32, f32) {
-    let w = (wt * wt + wn * wn).sqrt();
     let c0 = law(wt, wn);
-    let k0 = mobility(w);
-    let a1 = amplifications((k0 * c0.0, k0 * c0.1));
+    let a1 = first_sweep(c0, mobility((wt * wt + wn * wn).sqrt()));
     let (ut, un) = (wt * a1.0, wn * a1.1);
     let c1 = law(ut, un);
-    let k1 = mobility((ut * ut + un * un).sqrt());
-    let a2 = amplifications((k1 * c1.0, k1 * c1.1));
+    second_sweep(c0, c1, a1, mobility((ut * ut + un * un).sqrt()))
+}
+
+/// The first sweep's amplifications `a₁ = 1/(1 − K c)` from the law's coefficients `c0` and the
+/// self-mobility `k0` at the interpolated relative velocity `w`; the second sweep evaluates both
+/// at `a₁ w` (per component).
+#[inline]
+pub fn first_sweep(c0: (f32, f32), k0: f32) -> (f32, f32) {
+    amplifications((k0 * c0.0, k0 * c0.1))
+}
+
+/// The coefficients acting on `w` from the law's `c0` at `w` and `c1` at `a₁ w`, and the
+/// self-mobility `k1` at `a₁ w`: the second amplifications `a₂`, with the law at `a₂ w` taken on
+/// the secant through its two values, at most one secant span beyond `a₁`.
+#[inline]
+pub fn second_sweep(c0: (f32, f32), c1: (f32, f32), a1: (f32, f32), k1: f32) -> (f32, f32) {
+    // The second amplifications `1/(1 − K c)` and the secant fractions `1/(a₁ − 1)` share one
+    // division (a span at or below 10⁻⁴ enters as 1 and is not used).
+    let (p, q) = (
+        1.0 - (k1 * c1.0).clamp(0.0, MAX_KC),
+        1.0 - (k1 * c1.1).clamp(0.0, MAX_KC),
+    );
+    let spans = (a1.0 - 1.0, a1.1 - 1.0);
+    let used = |s: f32| if s > SECANT_MIN_SPAN { s } else { 1.0 };
+    let (st, sn) = (used(spans.0), used(spans.1));
+    let z = 1.0 / (p * q * st * sn);
+    let a2 = (q * st * sn * z, p * st * sn * z);
+    let inv_span = (p * q * sn * z, p * q * st * z);
+    let secant = |c0: f32, c1: f32, a1: f32, a2: f32, span: f32, inv: f32| {
+        if span > SECANT_MIN_SPAN {
+            c1 + (c1 - c0) * ((a2 - a1) * inv).clamp(-1.0, 1.0)
+        } else {
+            c1
+        }
+    };
     (
-        secant_extrapolation(c0.0, c1.0, a1.0, a2.0) * a2.0,
-        secant_extrapolation(c0.1, c1.1, a1.1, a2.1) * a2.1,
+        secant(c0.0, c1.0, a1.0, a2.0, spans.0, inv_span.0) * a2.0,
+        secant(c0.1, c1.1, a1.1, a2.1, spans.1, inv_span.1) * a2.1,
     )
 }
 
-/// The law's coefficient at the amplification `a2` from its values `c0` at 1 and `c1` at `a1`
-/// (the speeds `w`, `a1 w`, `a2 w`) on the secant through them, at most one secant span beyond
-/// `a1` (`c1` when the two are within 10⁻⁴ of each other).
-#[inline]
-fn secant_extrapolation(c0: f32, c1: f32, a1: f32, a2: f32) -> f32 {
-    let span = a1 - 1.0;
-    if span > 1e-4 {
-        c1 + (c1 - c0) * ((a2 - a1) / span).clamp(-1.0, 1.0)
-    } else {
-        c1
-    }
-}
+/// At or below this secant span `a₁ − 1` the law at the second estimate is taken as it is (the
+/// two estimates within 10⁻⁴ of each other).
+const SECANT_MIN_SPAN: f32 = 1e-4;
 
 #[cfg(test)]
 mod tests {
@@ -335,6 +406,51 @@ mod tests {
         let re = 1e-3;
         assert!((phi_quadrature(re) - (3.494_23 / re).ln()).abs() < 2e-3);
         assert!(((oseen_phi_over_x(1e-7) as f64) - (2.0 * std::f64::consts::PI).sqrt()).abs() < 1e-4);
+    }
+
+    /// The self-mobility written in the kernel Reynolds number is the closed form
+    /// [`kernel_phi_over_x`] over the speed, `K = share·Φ(x)/(x·4πρ dx σ U)`, within 10⁻⁵ from
+    /// creeping (`Re_σ` = 10⁻⁶, below the fiber-length floor) to advective (`Re_σ` = 10⁸).
+    #[test]
+    fn self_mobility_is_the_closed_form_over_the_speed() {
+        let (rho, dx, len) = (1000.0f32, 0.01f32, 0.1f32);
+        let sigma = SIGMA_OVER_DX * dx;
+        for nu in [1e-6f32, 1e-4, 1e-2] {
+            let mob = SelfMobility::new(rho, nu, dx, len);
+            let mut speed = 1e-6 * nu / sigma;
+            while speed < 1e8 * nu / sigma {
+                let u = speed.max(nu / len) as f64;
+                let x = nu as f64 / (sigma as f64 * u);
+                let want = 1.5 * kernel_phi_over_x(x as f32) as f64
+                    / (4.0 * std::f64::consts::PI * rho as f64 * dx as f64 * sigma as f64 * u);
+                let got = mob.at(1.5, speed) as f64;
+                assert!((got / want - 1.0).abs() < 1e-5, "ν {nu} U {speed}: {got} vs {want}");
+                speed *= 1.37;
+            }
+        }
+        assert_eq!(SelfMobility::new(rho, 1e-6, dx, 0.0).at(1.0, 0.0), 0.0);
+    }
+
+    /// The line factor along `w` is [`line_factor`] of the overlaps weighted by `w_a²/|w|²`
+    /// (a third each at `w = 0`).
+    #[test]
+    fn line_factor_along_weights_the_components_by_the_direction() {
+        let (share, own) = ([0.9f32, 0.5, 0.7], [0.3f32, 0.25, 0.28]);
+        for w in [[0.3f32, -0.1, 0.02], [0.0, 0.0, 2.0], [1e-3, 1e-3, -1e-3], [0.0; 3]] {
+            let ww: f32 = w.iter().map(|x| x * x).sum();
+            let q = if ww > 0.0 {
+                w.map(|x| x * x / ww)
+            } else {
+                [1.0 / 3.0; 3]
+            };
+            let along = |v: [f32; 3]| q[0] * v[0] + q[1] * v[1] + q[2] * v[2];
+            let want = line_factor(along(share), along(own), crate::coupling::Kernel::Trilinear);
+            let got = line_factor_along(w, share, own, crate::coupling::Kernel::Trilinear);
+            assert!((got / want - 1.0).abs() < 1e-6, "{w:?}: {got} vs {want}");
+        }
+        // Along z alone: S_z/(s_z s̄)^½.
+        let got = line_factor_along([0.0, 0.0, 1.0], share, own, crate::coupling::Kernel::Trilinear);
+        assert!((got - 0.7 / (0.28f32 * 8.0 / 27.0).sqrt()).abs() < 1e-6);
     }
 
     /// The correction is capped: with `K c` beyond the cap the amplification is `1/(1 − MAX_KC)`.
