@@ -1,10 +1,12 @@
 //! Contact benchmark: the `contact` stage (broad phase, narrow phase and response) on a dense
-//! tangle of free straight fibers, 32 particles each, random positions and orientations at the same
-//! density for every size, falling under gravity after an implicit fiber step. Prints µs per segment
-//! per step (the best of the steps, and the median) and the contacts of the last step, for 8k and
-//! 127k segments by default, and the ratio of the per-segment costs (linear scaling gives 1). On
-//! Linux it also prints the CPU time of all threads per segment and step (mean over the steps),
-//! which a machine shared with other work leaves nearly unchanged where wall times are not.
+//! tangle of free straight fibers, 32 particles each, random positions and orientations, each fiber
+//! wholly inside a cube whose side grows with the count, so that every size has the same fibers per
+//! volume, falling under gravity after an implicit fiber step. Prints µs per segment per step (the
+//! best of the steps, and the median), the contacts per segment (mean over the steps) and a hash of
+//! the final positions and velocities (equal hashes: bitwise equal results), for 8k and 127k
+//! segments by default, and the ratio of the per-segment costs (linear scaling gives 1). On Linux
+//! it also prints the CPU time of all threads per segment and step (mean over the steps), which a
+//! machine shared with other work leaves nearly unchanged where wall times are not.
 //!
 //! The random tangle starts with its capsules overlapping. By default its overlaps are first
 //! removed with the particles held still (ten steps without gravity, velocities zeroed after each), so
@@ -92,17 +94,27 @@ fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse, fres
             let st = resolve(&mut fibers, &ws, &params, env, DT, &mut cws);
             times.push(t0.elapsed().as_secs_f64());
             cpu += cpu_seconds() - c0;
-            contacts = st.contacts;
+            contacts += st.contacts;
             substeps = substeps.max(st.substeps);
         }
         let cpu = cpu * 1e6 / (STEPS * segments) as f64;
+        let per_segment_contacts = contacts as f64 / (STEPS * segments) as f64;
+        let hash = fibers
+            .pos
+            .iter()
+            .chain(&fibers.vel)
+            .flatten()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+                (h ^ x.to_bits() as u64).wrapping_mul(0x100_0000_01b3)
+            });
         times.sort_by(|a, b| a.partial_cmp(b).unwrap());
         let (best, med) = (
             times[0] * 1e6 / segments as f64,
             times[times.len() / 2] * 1e6 / segments as f64,
         );
         println!(
-            "{f} fibers × {PARTICLES} ({segments} segments): contact {best:.3} µs/segment/step (median {med:.3}; CPU {cpu:.3}), {contacts} contacts, ≤ {substeps} substeps"
+            "{f} fibers × {PARTICLES} ({segments} segments): contact {best:.3} µs/segment/step (median {med:.3}; CPU {cpu:.3}), {per_segment_contacts:.4} contacts per segment, ≤ {substeps} substeps, candidate list built {} times, hash {hash:016x}",
+            cws.list_builds()
         );
         per_segment.push(cpu);
     }

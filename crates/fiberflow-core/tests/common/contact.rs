@@ -53,9 +53,12 @@ pub fn centreline_distance(f: &FiberSet, a: usize, b: usize) -> f32 {
 }
 
 /// A random tangle of `fibers` straight default fibers of 2 cm and `particles` particles each,
-/// roots in a cube at (0.5, 0.5, 0.5) whose side (3 cm for 256 fibers) grows with the count at
-/// constant density; its capsules overlap.
+/// random in orientation, their centres uniform in a cube at (0.5, 0.5, 0.5) whose side (3 cm for
+/// 256 fibers) grows with the count at constant density (fibers per volume), so that the density
+/// of segments within the cube is the same for every count (fibers reaching out of it thin it over
+/// a shell of about a fiber's half length); its capsules overlap.
 pub fn tangle(fibers: usize, particles: usize) -> FiberSet {
+    const LENGTH: f32 = 0.02;
     let side = 0.03 * (fibers as f32 / 256.0).cbrt();
     let mut s = 0x9E37_79B9_7F4A_7C15u64;
     let mut r = move || {
@@ -67,9 +70,12 @@ pub fn tangle(fibers: usize, particles: usize) -> FiberSet {
     let mut set = FiberSet::new();
     let mat = FiberMaterial::default();
     for _ in 0..fibers {
-        let root = [0.5 + side * r(), 0.5 + side * r(), 0.5 + side * r()];
-        let dir = [r() - 0.5, r() - 0.5, r() - 0.5];
-        set.add_straight(root, dir, 0.02, particles, mat.clone()).unwrap();
+        let (u, v, w) = (r(), r(), r());
+        let dir = [u - 0.5, v - 0.5, w - 0.5];
+        let len = dir.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-6);
+        let half = dir.map(|x| 0.5 * LENGTH * x / len);
+        let root: [f32; 3] = std::array::from_fn(|a| 0.5 + side * r() - half[a]);
+        set.add_straight(root, dir, LENGTH, particles, mat.clone()).unwrap();
     }
     set
 }

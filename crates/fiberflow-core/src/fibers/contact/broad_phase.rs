@@ -25,7 +25,7 @@ pub struct Aabb {
 
 impl Aabb {
     #[inline]
-    fn overlaps(&self, o: &Aabb) -> bool {
+    pub(super) fn overlaps(&self, o: &Aabb) -> bool {
         (0..3).all(|a| self.lo[a] <= o.hi[a] && o.lo[a] <= self.hi[a])
     }
     /// The largest edge (m).
@@ -104,7 +104,7 @@ impl Sorted {
     }
 }
 
-const CHUNK: usize = 512;
+pub(super) const CHUNK: usize = 512;
 
 /// A dense grid of `d` cells of size `cell` from `lo`, at most `budget` cells (the cell grows
 /// by 1.5× until it fits).
@@ -138,7 +138,32 @@ impl Grid {
     }
 }
 
+/// The order key of each box (the cell of its centre on a grid of cells as large as the largest
+/// box, over the centres' bounds) into `keys`; the grid and those bounds.
+fn order_keys(boxes: &[Aabb], keys: &mut Vec<u32>) -> (Grid, [f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    let mut size = 0.0f32;
+    for b in boxes {
+        let c = b.centre();
+        for a in 0..3 {
+            lo[a] = lo[a].min(c[a]);
+            hi[a] = hi[a].max(c[a]);
+        }
+        size = size.max(b.extent());
+    }
+    let coarse = Grid::new(lo, hi, size.max(1e-12), 8 * boxes.len() + 64);
+    keys.clear();
+    keys.extend(boxes.iter().map(|b| coarse.index(coarse.coord(b.centre())) as u32));
+    (coarse, lo, hi)
+}
+
 impl BroadPhase {
+    /// The order keys of [`Self::pairs`] for `boxes` (see there), into `keys`.
+    pub(super) fn keys(boxes: &[Aabb], keys: &mut Vec<u32>) {
+        order_keys(boxes, keys);
+    }
+
     /// Pairs `(i, j)`, `i < j`, of boxes that overlap and that `keep(i, j)` accepts, in increasing
     /// `i`, and for each `i` in increasing `(c(j), j)` with `c` the cell of `j`'s centre in a grid
     /// of cells as large as the largest box (an order that does not depend on how they are found).
@@ -152,24 +177,9 @@ impl BroadPhase {
         if n < 2 {
             return Vec::new();
         }
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        let (mut size, mut mean) = (0.0f32, 0.0f64);
-        for b in boxes {
-            let c = b.centre();
-            for a in 0..3 {
-                lo[a] = lo[a].min(c[a]);
-                hi[a] = hi[a].max(c[a]);
-            }
-            let ext = b.extent();
-            size = size.max(ext);
-            mean += ext as f64;
-        }
+        let (coarse, lo, hi) = order_keys(boxes, &mut self.coarse);
         let budget = 8 * n + 64;
-        let coarse = Grid::new(lo, hi, size.max(1e-12), budget);
-        self.coarse.clear();
-        self.coarse
-            .extend(boxes.iter().map(|b| coarse.index(coarse.coord(b.centre())) as u32));
+        let mean: f64 = boxes.iter().map(|b| b.extent() as f64).sum();
         let cut = (2.0 * mean / n as f64) as f32;
         let fine = Grid::new(lo, hi, cut.max(1e-12), budget);
         self.fine.clear();

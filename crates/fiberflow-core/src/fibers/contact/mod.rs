@@ -74,15 +74,21 @@ pub mod capsule;
 pub mod implicit;
 mod passes;
 pub mod response;
+mod substeps;
+mod sweeps;
+pub mod verlet;
 
 use super::forces::FiberEnvironment;
 use super::{FiberIntegrator, FiberParams, FiberSet, FiberWorkspace};
 use broad_phase::{Aabb, BroadPhase};
-use implicit::ImplicitWorkspace;
+use implicit::{ImplicitWorkspace, Setup};
 use passes::{last_pass_weights, limit_overshoot, prepare_implicit};
 use rayon::prelude::*;
-use response::{project_pair, project_surface, Applied, Particles, Surface, Touch};
+use response::{project_pair, project_surface, Applied, Lazy, Particles, Surface, Touch};
 use serde::{Deserialize, Serialize};
+use substeps::{replay, substep_count};
+use sweeps::Sweeps;
+use verlet::VerletList;
 
 /// Contact parameters (SI). Defaults: off, so a simulation without a `contact` table is unchanged.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -156,7 +162,7 @@ pub struct ContactStats {
 }
 
 /// A segment: its two particles (the same one for a bead), its fiber and its index in the fiber.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Segment {
     ends: [usize; 2],
     fiber: u32,
@@ -209,6 +215,11 @@ pub struct ContactWorkspace {
     listed: Vec<bool>,
     candidates: Vec<u32>,
     stiff: Vec<bool>,
+    sweeps: Sweeps,
+    shifted: Vec<u32>,
+    verlet: VerletList,
+    /// The segments and the exclusion rule the list was made for.
+    list_for: (Vec<Segment>, (bool, u32)),
 }
 
 impl ContactWorkspace {
@@ -218,9 +229,16 @@ impl ContactWorkspace {
     pub fn in_contact(&self) -> &[bool] {
         &self.in_contact
     }
+    /// How many times the candidate list kept across steps has been built ([`verlet`]).
+    pub fn list_builds(&self) -> usize {
+        self.verlet.builds
+    }
 }
 
 const PARTICLE_CHUNK: usize = 4096;
+
+/// Particle–surface pairs: the particle and the surface.
+type SurfacePairs = Vec<(u32, Surface)>;
 
 /// The `contact` stage over a step of `dt`: `fibers.pos`/`vel` are the integrator's result and are
 /// corrected in place; `fws.constrained` marks the prescribed particles (never moved). The contact
@@ -243,41 +261,12 @@ pub fn resolve(
     let th = cp.thickness;
     prepare(fibers, fws, cp, dt, ws);
     let r_min = ws.radius.iter().copied().fold(f32::INFINITY, f32::min) + 0.5 * th;
-    let slack = 0.5 * r_min;
 
-    // Broad phase over swept, inflated capsule boxes, once per step for every pass.
-    let (pos, start, radius) = (&fibers.pos, &ws.start, &ws.radius);
-    ws.boxes.clear();
-    ws.boxes.extend(ws.segments.iter().map(|s| {
-        let [a, b] = s.ends;
-        let pad = radius[a] + 0.5 * th + slack;
-        let pts = [pos[a], pos[b], start[a], start[b]];
-        Aabb {
-            lo: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min) - pad),
-            hi: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max) + pad),
-        }
-    }));
-    let segs = &ws.segments;
-    let (self_collision, exclusion) = (cp.self_collision, cp.exclusion);
-    let pairs = ws.broad.pairs(&ws.boxes, |i, j| {
-        let (s, t) = (&segs[i], &segs[j]);
-        s.fiber != t.fiber || (self_collision && s.apart(t) > exclusion)
-    });
-    let surfaces = surface_candidates(pos, start, radius, env, th + slack);
-    ws.quads.clear();
-    ws.quads.extend(pairs.iter().map(|&(i, j)| {
-        let (a, b) = (segs[i as usize].ends, segs[j as usize].ends);
-        [a[0], a[1], b[0], b[1]].map(|x| x as u32)
-    }));
-    // The particles any candidate constraint reads, in increasing order.
-    ws.listed.clear();
-    ws.listed.resize(n, false);
-    for &i in ws.quads.iter().flatten().chain(surfaces.iter().map(|(i, _)| i)) {
-        ws.listed[i as usize] = true;
-    }
-    ws.candidates.clear();
-    ws.candidates.extend((0..n as u32).filter(|&i| ws.listed[i as usize]));
+    let (pairs, surfaces) = candidates(fibers, env, cp, r_min, ws);
     let substeps = substep_count(&fibers.pos, &ws.start, &ws.quads, &surfaces, r_min, cp.max_substeps);
+    if substeps == 1 {
+        ws.sweeps.index(n, &ws.quads, &surfaces);
+    }
 
     ws.budget.clear();
     ws.budget.resize(pairs.len() + surfaces.len(), 0.0);
@@ -287,7 +276,7 @@ pub fn resolve(
     ws.comp.extend(ws.inv_mass.iter().map(|&w| [w, w, w, 0.0, 0.0, 0.0]));
     ws.use_next = false;
     if implicit {
-        prepare_implicit(fibers, fws, params.penalty_stiffness, dt, &pairs, &surfaces, ws);
+        prepare_implicit(fibers, &pairs, &surfaces, ws);
     }
     let mut stats = ContactStats {
         substeps,
@@ -300,12 +289,26 @@ pub fn resolve(
         if implicit && pass == passes {
             last_pass_weights(fibers, dt, ws);
         }
-        let contacts = project(fibers, cp, env, &surfaces, substeps, ws);
+        let setup = Setup {
+            fibers,
+            fws,
+            penalty_stiffness: params.penalty_stiffness,
+            dt,
+        };
+        let contacts = project(setup, cp, env, &surfaces, substeps, pass == 0, ws);
         if pass == 0 {
             stats.contacts = contacts;
         }
         if ws.imp.iter().all(|d| *d == [0.0; 3]) {
             break;
+        }
+        if implicit {
+            // The fibers that take an impulse through their factor have it.
+            let (imp, stiff) = (&ws.imp, &ws.stiff);
+            let want =
+                |f: usize| (through_solve || stiff[f]) && imp[fibers.fiber_range(f)].iter().any(|d| *d != [0.0; 3]);
+            ws.implicit
+                .ensure_all(&setup, &ws.inv_mass, want, &mut ws.comp, &mut ws.next);
         }
         let factors = implicit.then_some(&ws.implicit);
         let through = (!through_solve).then_some(&ws.stiff[..]);
@@ -340,39 +343,54 @@ pub fn resolve(
     stats
 }
 
-/// Contact substeps for the step: enough that between two projections no candidate capsule pair
-/// moves relative to itself, and no particle with a candidate surface moves, by more than
-/// `r_min / 2`; at least 1, at most `max_substeps`. Two points, one on each segment, move
-/// relative to each other by at most the largest relative displacement of an end of one and an
-/// end of the other (the norm is convex in the segment parameters), so that bound is taken per
-/// pair. Particles without a candidate constraint, and the common motion of a pair, need no
-/// substep.
-fn substep_count(
-    pos: &[[f32; 3]],
-    start: &[[f32; 3]],
-    quads: &[[u32; 4]],
-    surfaces: &[(u32, Surface)],
+/// The step's candidate constraints: capsule pairs from the broad phase over the segments'
+/// swept, inflated boxes (from a list kept across steps with a skin of `2 r_min`, [`verlet`]),
+/// done once per step for every pass, and particle–surface pairs; `ws.quads` and
+/// `ws.candidates` (the particles they read, in increasing order) are filled.
+fn candidates(
+    fibers: &FiberSet,
+    env: &FiberEnvironment,
+    cp: &ContactParams,
     r_min: f32,
-    max_substeps: u32,
-) -> usize {
-    let disp = |i: u32| {
-        let i = i as usize;
-        [0, 1, 2].map(|a| pos[i][a] - start[i][a])
-    };
-    let pair = quads
-        .par_iter()
-        .map(|q| {
-            let u = q.map(disp);
-            let rel = |i: usize, j: usize| super::dist(u[i], u[j]);
-            rel(0, 2).max(rel(0, 3)).max(rel(1, 2)).max(rel(1, 3))
-        })
-        .reduce(|| 0.0, f32::max);
-    let surface = surfaces
-        .iter()
-        .map(|&(i, _)| super::dist(pos[i as usize], start[i as usize]))
-        .fold(0.0f32, f32::max);
-    let need = pair.max(surface) / (0.5 * r_min);
-    (need.ceil() as usize).clamp(1, max_substeps as usize)
+    ws: &mut ContactWorkspace,
+) -> (Vec<(u32, u32)>, SurfacePairs) {
+    let (n, th, slack) = (fibers.pos.len(), cp.thickness, 0.5 * r_min);
+    let (pos, start, radius) = (&fibers.pos, &ws.start, &ws.radius);
+    ws.boxes.clear();
+    ws.boxes.extend(ws.segments.iter().map(|s| {
+        let [a, b] = s.ends;
+        let pad = radius[a] + 0.5 * th + slack;
+        let pts = [pos[a], pos[b], start[a], start[b]];
+        Aabb {
+            lo: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min) - pad),
+            hi: [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max) + pad),
+        }
+    }));
+    let segs = &ws.segments;
+    let (self_collision, exclusion) = (cp.self_collision, cp.exclusion);
+    if ws.list_for.0 != ws.segments || ws.list_for.1 != (self_collision, exclusion) {
+        ws.verlet.invalidate();
+        ws.list_for.0.clone_from(&ws.segments);
+        ws.list_for.1 = (self_collision, exclusion);
+    }
+    let pairs = ws.verlet.pairs(&mut ws.broad, &ws.boxes, 2.0 * r_min, |i, j| {
+        let (s, t) = (&segs[i], &segs[j]);
+        s.fiber != t.fiber || (self_collision && s.apart(t) > exclusion)
+    });
+    let surfaces = surface_candidates(pos, start, radius, env, th + slack);
+    ws.quads.clear();
+    ws.quads.extend(pairs.iter().map(|&(i, j)| {
+        let (a, b) = (segs[i as usize].ends, segs[j as usize].ends);
+        [a[0], a[1], b[0], b[1]].map(|x| x as u32)
+    }));
+    ws.listed.clear();
+    ws.listed.resize(n, false);
+    for &i in ws.quads.iter().flatten().chain(surfaces.iter().map(|(i, _)| i)) {
+        ws.listed[i as usize] = true;
+    }
+    ws.candidates.clear();
+    ws.candidates.extend((0..n as u32).filter(|&i| ws.listed[i as usize]));
+    (pairs, surfaces)
 }
 
 /// Per-particle radius, friction, inverse mass (0 when prescribed) and the step's start positions
@@ -433,67 +451,42 @@ fn prepare(fibers: &FiberSet, fws: &FiberWorkspace, params: &ContactParams, dt: 
 /// straight-line motion from `ws.start` in `substeps` pieces; the summed impulses (× dt) land in
 /// `ws.imp`. Returns the constraints in contact in the first sweep of the last substep.
 fn project(
-    fibers: &FiberSet,
+    setup: Setup,
     params: &ContactParams,
     env: &FiberEnvironment,
     surfaces: &[(u32, Surface)],
     substeps: usize,
+    first: bool,
     ws: &mut ContactWorkspace,
 ) -> usize {
-    let (n, pos, th) = (fibers.pos.len(), &fibers.pos, params.thickness);
-    let start = &ws.start;
-    ws.cur.clear();
-    ws.cur.extend_from_slice(start);
-    ws.delta.clear();
-    ws.delta.resize(n, [0.0; 3]);
-    ws.imp.clear();
-    ws.imp.resize(n, [0.0; 3]);
-    ws.prev.clear();
-    ws.prev.resize(n, [0.0; 3]);
+    let fibers = setup.fibers;
+    let (pos, th) = (&fibers.pos, params.thickness);
+    let tol = begin_projection(pos, surfaces.len(), first, ws);
     let mu_of = |s: Surface| match s {
         Surface::Wall { .. } => params.friction,
         Surface::Obstacle(k) => params.obstacle_friction.get(k).copied().unwrap_or(params.friction),
     };
-    let pairs = &ws.quads;
-    ws.applied.clear();
-    // A constraint found apart by `gap` stays apart while its particles move less than `gap` in
-    // all (the distance of two segments changes by at most the sum of their ends' displacements):
-    // it is skipped, unchanged, until then. Half the gap, less the f32 round-off of distances
-    // at the coordinates' scale, is the margin taken.
-    let scale = pos
-        .iter()
-        .chain(start.iter())
-        .flatten()
-        .fold(0.0f32, |m, x| m.max(x.abs()));
-    let tol = 64.0 * f32::EPSILON * scale;
-    ws.moved.clear();
-    ws.moved.resize(n, 0.0);
-    ws.free.clear();
-    ws.free.resize(pairs.len() + surfaces.len(), 0.0);
-    let free = &mut ws.free;
     let mut contacts = 0;
+    // After the first pass, with one substep, only the constraints of the particles the response
+    // moved, and those in contact at the last sweep, need a visit in the first sweep.
+    let carried = !first && substeps == 1;
     for k in 1..=substeps {
-        let frac = k as f32 / substeps as f32;
-        // Only the particles of candidate constraints are read.
-        for &i in &ws.candidates {
-            let i = i as usize;
-            ws.prev[i] = ws.cur[i];
-            let base = if k == substeps {
-                pos[i]
-            } else {
-                [0, 1, 2].map(|a| start[i][a] + frac * (pos[i][a] - start[i][a]))
-            };
-            ws.cur[i] = [0, 1, 2].map(|a| base[a] + ws.delta[i][a]);
-            ws.moved[i] += super::dist(ws.cur[i], ws.prev[i]);
-        }
+        replay(pos, k, substeps, carried, ws);
+        let (free, pairs) = (&mut ws.free, &ws.quads);
         let mut p = Particles {
             cur: &mut ws.cur,
             delta: &mut ws.delta,
             imp: &mut ws.imp,
             prev: &ws.prev,
-            comp: &ws.comp,
+            comp: &mut ws.comp,
             inv_mass: &ws.inv_mass,
-            next: ws.use_next.then_some(&ws.next[..]),
+            next: ws.use_next.then_some(&mut ws.next[..]),
+            lazy: ws.use_next.then_some(Lazy {
+                ws: &mut ws.implicit,
+                setup,
+                inv_mass: &ws.inv_mass,
+                fiber_of: &ws.fiber_of,
+            }),
             radius: &ws.radius,
             mu: &ws.mu,
             budget: &mut ws.budget,
@@ -501,6 +494,8 @@ fn project(
             logging: false,
             touched: &mut ws.in_contact,
             moved: &mut ws.moved,
+            shifted: &mut ws.shifted,
+            track: false,
         };
         let record = |touch: Touch, free: &mut f32, moved: f32| match touch {
             Touch::Contact => 1,
@@ -511,27 +506,44 @@ fn project(
         };
         for it in 0..params.iterations {
             p.logging = k == substeps && it + 1 == params.iterations;
-            let mut count = 0;
-            for (id, q) in pairs.iter().enumerate() {
-                let q = q.map(|x| x as usize);
-                let moved = p.moved[q[0]] + p.moved[q[1]] + p.moved[q[2]] + p.moved[q[3]];
-                if moved < free[id] {
-                    continue;
-                }
-                let touch = project_pair(&mut p, id, [q[0], q[1]], [q[2], q[3]], th);
-                count += record(touch, &mut free[id], moved);
-            }
-            for (k, &(i, s)) in surfaces.iter().enumerate() {
-                let (id, mu, i) = (pairs.len() + k, mu_of(s), i as usize);
-                let moved = p.moved[i];
-                if moved < free[id] {
-                    continue;
-                }
-                let touch = project_surface(&mut p, id, i, s, env.extent, env.obstacles, mu, th);
-                count += record(touch, &mut free[id], moved);
-            }
+            // The next sweep (a later one of the substep, or the next pass's first) takes the
+            // due constraints alone.
+            // With several substeps (fast relative motion) most candidates move in every
+            // sweep and full sweeps cost less than the bookkeeping.
+            let list_next = substeps == 1;
+            p.track = list_next;
+            let mut visit = |id: usize, moved_now: &mut Vec<u32>| {
+                let c = if let Some(q) = pairs.get(id) {
+                    let q = q.map(|x| x as usize);
+                    let moved = p.moved[q[0]] + p.moved[q[1]] + p.moved[q[2]] + p.moved[q[3]];
+                    if moved < free[id] {
+                        return 0;
+                    }
+                    let touch = project_pair(&mut p, id, [q[0], q[1]], [q[2], q[3]], th);
+                    record(touch, &mut free[id], moved)
+                } else {
+                    let (i, s) = surfaces[id - pairs.len()];
+                    let (mu, i) = (mu_of(s), i as usize);
+                    let moved = p.moved[i];
+                    if moved < free[id] {
+                        return 0;
+                    }
+                    let touch = project_surface(&mut p, id, i, s, env.extent, env.obstacles, mu, th);
+                    record(touch, &mut free[id], moved)
+                };
+                moved_now.append(p.shifted);
+                c
+            };
+            let total = pairs.len() + surfaces.len();
+            let count = if list_next {
+                let full = it == 0 && !carried;
+                ws.sweeps.sweep(full, true, total, visit)
+            } else {
+                let mut none = Vec::new();
+                (0..total).map(|id| visit(id, &mut none)).sum()
+            };
             if it == 0 && k == substeps {
-                contacts = count;
+                contacts = count as usize;
             }
             // A sweep that found no contact changed nothing: the next ones would repeat it.
             if count == 0 {
@@ -540,6 +552,41 @@ fn project(
         }
     }
     contacts
+}
+
+/// Reset the projection's per-pass arrays (and, at the first pass, those carried over: `cur`,
+/// `moved`, `free`); the round-off margin of the skip test.
+fn begin_projection(pos: &[[f32; 3]], surfaces: usize, first: bool, ws: &mut ContactWorkspace) -> f32 {
+    let (n, start) = (pos.len(), &ws.start);
+    if first {
+        ws.cur.clear();
+        ws.cur.extend_from_slice(start);
+    }
+    ws.delta.clear();
+    ws.delta.resize(n, [0.0; 3]);
+    ws.imp.clear();
+    ws.imp.resize(n, [0.0; 3]);
+    ws.prev.clear();
+    ws.prev.resize(n, [0.0; 3]);
+    ws.applied.clear();
+    // A constraint found apart by `gap` stays apart while its particles move less than `gap` in
+    // all (the distance of two segments changes by at most the sum of their ends' displacements):
+    // it is skipped, unchanged, until then, in this projection and the later passes' (`cur`,
+    // `moved` and `free` carry over, the motion from one pass's last positions to the next's
+    // first counted in `moved`). Half the gap, less the f32 round-off of distances at the
+    // coordinates' scale, is the margin taken.
+    let scale = pos
+        .iter()
+        .chain(start.iter())
+        .flatten()
+        .fold(0.0f32, |m, x| m.max(x.abs()));
+    if first {
+        ws.moved.clear();
+        ws.moved.resize(n, 0.0);
+        ws.free.clear();
+        ws.free.resize(ws.quads.len() + surfaces, 0.0);
+    }
+    64.0 * f32::EPSILON * scale
 }
 
 /// Particle–surface pairs that may touch during the step: the distance at the end of the step,

@@ -5,7 +5,7 @@
 
 use super::response::Surface;
 use super::ContactWorkspace;
-use crate::fibers::{FiberSet, FiberWorkspace};
+use crate::fibers::FiberSet;
 
 /// Before the last pass of the implicit response: per fiber, whether it is stiff in bending at this
 /// step, `ω·dt > 1` for its fastest bending mode `ω = √(6 EI / (μ ℓ⁴))` (a particle displaced
@@ -35,6 +35,7 @@ pub(super) fn last_pass_weights(fibers: &FiberSet, dt: f32, ws: &mut ContactWork
         if ws.stiff[f] {
             continue;
         }
+        ws.implicit.keep_masses(f);
         for i in fibers.fiber_range(f) {
             let w = ws.inv_mass[i];
             ws.comp[i] = [w, w, w, 0.0, 0.0, 0.0];
@@ -45,12 +46,10 @@ pub(super) fn last_pass_weights(fibers: &FiberSet, dt: f32, ws: &mut ContactWork
     }
 }
 
-/// The implicit response's factors and compliances for the fibers with a contact candidate.
+/// The fibers with a contact candidate, to be factored for the implicit response when a
+/// contact first needs them.
 pub(super) fn prepare_implicit(
     fibers: &FiberSet,
-    fws: &FiberWorkspace,
-    penalty_stiffness: f32,
-    dt: f32,
     pairs: &[(u32, u32)],
     surfaces: &[(u32, Surface)],
     ws: &mut ContactWorkspace,
@@ -66,18 +65,7 @@ pub(super) fn prepare_implicit(
     }
     ws.next.clear();
     ws.next.resize(fibers.pos.len(), [0.0; 9]);
-    let (comp, next) = (&mut ws.comp, &mut ws.next);
-    super::implicit::prepare(
-        fibers,
-        fws,
-        penalty_stiffness,
-        dt,
-        &ws.inv_mass,
-        &ws.active,
-        &mut ws.implicit,
-        comp,
-        next,
-    );
+    ws.implicit.begin(fibers, &ws.active);
     ws.use_next = true;
 }
 

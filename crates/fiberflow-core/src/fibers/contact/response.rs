@@ -27,6 +27,7 @@
 //! displacements store elastic energy in stiff fibers; the implicit compliance removes that.
 
 use super::capsule::{closest_parameters, lerp};
+use super::implicit::{ImplicitWorkspace, Setup};
 use crate::fibers::{dot, norm, sub};
 use crate::grid::Obstacle;
 
@@ -43,14 +44,17 @@ pub(crate) struct Particles<'a> {
     /// Per particle, the symmetric 3×3 compliance `C` (1/kg: displacement per impulse × dt) as
     /// `[xx, yy, zz, xy, xz, yz]`; `I/m` for the projection response, the diagonal block of the
     /// implicit matrix's inverse for the implicit one, 0 for prescribed particles.
-    pub comp: &'a [[f32; 6]],
+    pub comp: &'a mut [[f32; 6]],
     /// Inverse masses (1/kg), 0 for prescribed particles: the compliance of surface contacts,
     /// which act on many particles of a fiber at once (a fiber lying on the floor), where the
     /// particles' own blocks of `A⁻¹` would overshoot many times over.
     pub inv_mass: &'a [f32],
     /// Per particle, the compliance block coupling it to the next particle of its fiber
     /// (row-major), for the implicit response; `None` (no coupling) for `C = I/m`.
-    pub next: Option<&'a [[f32; 9]]>,
+    pub next: Option<&'a mut [[f32; 9]]>,
+    /// With the implicit response, the fibers' factors, computed for a fiber when a capsule pair
+    /// on it is first found in contact (its blocks of `comp` and `next` are written then).
+    pub lazy: Option<Lazy<'a>>,
     /// Radius (m) and friction coefficient of each particle's fiber.
     pub radius: &'a [f32],
     pub mu: &'a [f32],
@@ -65,6 +69,18 @@ pub(crate) struct Particles<'a> {
     /// Per particle, a bound on the path length `cur` has travelled (m), raised by every shift:
     /// a constraint whose particles moved less than its gap since it was tested is still apart.
     pub moved: &'a mut [f32],
+    /// While `track`, every particle a correction moves is appended to `shifted`.
+    pub shifted: &'a mut Vec<u32>,
+    pub track: bool,
+}
+
+/// The implicit response's factors, made when first needed.
+pub(crate) struct Lazy<'a> {
+    pub ws: &'a mut ImplicitWorkspace,
+    pub setup: Setup<'a>,
+    pub inv_mass: &'a [f32],
+    /// Each particle's fiber.
+    pub fiber_of: &'a [u32],
 }
 
 /// A constraint that applied a normal impulse: its particles, their weights on the two sides
@@ -90,10 +106,20 @@ impl Applied {
 }
 
 impl Particles<'_> {
+    /// Make the compliances of particle `i`'s fiber current (see [`Lazy`]).
+    #[inline]
+    fn ready(&mut self, i: usize) {
+        if let (Some(l), Some(next)) = (self.lazy.as_mut(), self.next.as_deref_mut()) {
+            l.ws.ensure(&l.setup, l.inv_mass, l.fiber_of[i] as usize, self.comp, next);
+        }
+    }
     #[inline]
     fn shift(&mut self, i: usize, s: f32, v: [f32; 3]) {
         // `v` is a unit vector.
         self.moved[i] += s.abs();
+        if self.track {
+            self.shifted.push(i as u32);
+        }
         for a in 0..3 {
             let d = s * v[a];
             self.cur[i][a] += d;
@@ -117,7 +143,7 @@ impl Particles<'_> {
     #[inline]
     fn across(&self, a: usize, b: usize, u: [f32; 3]) -> f32 {
         match self.next {
-            Some(next) if b == a + 1 => {
+            Some(ref next) if b == a + 1 => {
                 let c = &next[a];
                 (0..3)
                     .map(|p| u[p] * (0..3).map(|q| c[3 * p + q] * u[q]).sum::<f32>())
@@ -192,6 +218,8 @@ pub(crate) fn project_pair(p: &mut Particles, id: usize, seg1: [usize; 2], seg2:
         dv = dv.map(|x| x / dist);
     }
     let n = dv;
+    p.ready(a);
+    p.ready(c);
     let g = [1.0 - s, s, 1.0 - t, t];
     let idx = [a, b, c, d];
     let w = idx.map(|i| p.along(i, n));
