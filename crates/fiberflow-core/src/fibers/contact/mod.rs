@@ -33,13 +33,18 @@
 //!   as weights, velocities by `Δx/dt`. Cheapest; unconditionally stable, but it stores elastic
 //!   energy in stiff fibers (ω·dt ≫ 1), which the integrator then releases partly as motion.
 //!
-//! # Broad phase ([`broad_phase`])
-//! A uniform grid over swept capsule boxes, O(n), parallel and identical for any thread count; the
-//! projection itself is sequential (Gauss–Seidel), which keeps the whole stage bitwise
-//! deterministic. Within a projection a constraint found apart by a gap is skipped until its
-//! particles have moved by half that gap in all (a segment distance changes by at most the sum
-//! of its ends' displacements), a sweep that finds no contact ends the substep's sweeps, and the
-//! substeps replay only the particles of candidate constraints: none of these changes a result.
+//! # Broad phase ([`broad_phase`], [`verlet`]) and the cost of the projection
+//! A uniform grid over swept capsule boxes, O(n), parallel and identical for any thread count,
+//! run only when a candidate list kept across steps with a skin (Verlet's neighbour list) no
+//! longer covers the boxes' relative motion; the list's pairs are tested and ordered as the grid
+//! orders them, so the candidates are those of a grid every step. The projection itself is
+//! sequential (Gauss–Seidel), which keeps the whole stage bitwise deterministic. A constraint
+//! found apart by a gap is skipped until its particles have moved by half that gap in all (a
+//! segment distance changes by at most the sum of its ends' displacements), across the passes;
+//! with one substep, a sweep after the first visits only the constraints in contact before and
+//! those whose particles moved (`sweeps.rs`); a sweep that finds no contact ends the substep's
+//! sweeps; the substeps replay only the particles of candidate constraints; a fiber's factor for
+//! the implicit response is made when a contact first needs it. None of these changes a result.
 //!
 //! # No tunnelling
 //! When the particles of a candidate capsule pair moved relative to each other, or a particle
