@@ -13,7 +13,7 @@
 //! contact stage, are those of a broad phase every step, bitwise; when the condition fails, or the
 //! segments change, the list is built again from the grid. Where the relative motion would outrun
 //! the skin within three steps (a tangle flying apart), the list is rebuilt every step and kept
-//! without a skin: the grid's pairs are then used as they are.
+//! without a skin for the next eight builds at least: the grid's pairs are then used as they are.
 
 use super::broad_phase::{Aabb, BroadPhase, CHUNK};
 use rayon::prelude::*;
@@ -27,6 +27,8 @@ pub struct VerletList {
     /// The skin asked for, and the steps since the build.
     wanted: f32,
     age: usize,
+    /// Builds left without a skin.
+    plain: u32,
     /// CSR by first box: the listed partners `j > i` of `i` are `partners[start[i]..start[i + 1]]`.
     start: Vec<u32>,
     partners: Vec<u32>,
@@ -62,9 +64,18 @@ impl VerletList {
         let (drift, tol) = self.drift(boxes);
         if !(drift <= self.skin - tol) {
             // Relative motion that would outrun the skin within three steps rebuilds every
-            // step: then the list is the grid's pairs alone, without a skin.
+            // step: then the list is the grid's pairs alone, without a skin, for the next
+            // eight builds at least.
             let rate = drift / self.age as f32;
-            let skin = if 3.0 * rate <= skin { skin } else { 0.0 };
+            if self.skin > 0.0 && self.age < 3 {
+                self.plain = 8;
+            }
+            self.plain = self.plain.saturating_sub(1);
+            let skin = if 3.0 * rate <= skin && self.plain == 0 {
+                skin
+            } else {
+                0.0
+            };
             return self.build(broad, boxes, skin, keep);
         }
         self.listed_pairs(boxes)
