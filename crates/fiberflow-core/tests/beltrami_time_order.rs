@@ -6,7 +6,9 @@
 //! What the halving measures depends on the scheme:
 //! - The flux-form scheme is a method of lines (its spatial error does not depend on dt), so the
 //!   differences between successive halvings are the time error of the step: splitting, pressure
-//!   increment, start-up and SSP-RK2. They must fall at least 3× per halving (second order).
+//!   increment, start-up and the Runge–Kutta substeps. They must fall at least 3× per halving
+//!   (second order). Halved once more (dt/8) they reach the f32 round-off floor of ~2e-6, which
+//!   a single ulp of noise on the initial field, grown over the run, shows the size of.
 //! - A semi-Lagrangian scheme interpolates once per step at a displacement of c = u·dt/dx cells,
 //!   and the Catmull–Rom error per step, dx³·u'''·c(1 − |c|)(1 − 2|c|)/6, holds a term in c|c|:
 //!   per unit time an error ∝ dx·dt·u|u|·u''' that halves with dt at a fixed grid although the
@@ -65,15 +67,13 @@ fn rms_error(v: &MacVelocity) -> f64 {
 fn the_flux_form_step_is_second_order_in_time_on_a_fixed_grid() {
     let (n, t_end) = (32, 1.0);
     let s = cfl_half_steps(n, t_end);
-    let v: Vec<_> = [1, 2, 4, 8]
+    let v: Vec<_> = [1, 2, 4]
         .iter()
         .map(|&r| run(n, r * s, AdvectionScheme::Conservative, t_end))
         .collect();
     let d: Vec<f64> = v.windows(2).map(|w| rms_difference(&w[0], &w[1])).collect();
-    println!("flux form {n}³: |u(dt) − u(dt/2)| for dt, dt/2, dt/4: {}", sci(&d));
-    for w in d.windows(2) {
-        assert!(w[0] >= 3.0 * w[1], "time error per halving {}", sci(&d));
-    }
+    println!("flux form {n}³: |u(dt) − u(dt/2)| for dt, dt/2: {}", sci(&d));
+    assert!(d[0] >= 3.0 * d[1], "time error per halving {}", sci(&d));
 }
 
 #[test]

@@ -173,7 +173,11 @@ pub fn advect(
             std::mem::swap(vel, tmp2);
         }
         AdvectionScheme::Conservative => {
-            muscl::advect(vel, phi, tmp2, tmp1, masks, periodic, dt);
+            // The field to advect in `src`, which the scheme consumes as a stage field.
+            if source == Source::Vel {
+                copy_into(src, vel);
+            }
+            muscl::advect(vel, src, tmp2, tmp1, masks, periodic, dt);
             std::mem::swap(vel, tmp2);
         }
         AdvectionScheme::FosterMetaxas => {
