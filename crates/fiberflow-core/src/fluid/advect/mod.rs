@@ -40,7 +40,7 @@ pub enum AdvectionScheme {
     Bfecc,
     /// Explicit upwind finite differences (Foster & Metaxas 1996); CFL-limited.
     FosterMetaxas,
-    /// Flux-form finite volumes, MUSCL-limited Kurganov–Tadmor flux, SSP-RK2 substepped to a
+    /// Flux-form finite volumes, MUSCL-limited Kurganov–Tadmor flux, SSP-RK3 substepped to a
     /// Courant number of 0.5: conserves momentum ([`muscl`]).
     Conservative,
     /// Advection switched off (Stokes flow).

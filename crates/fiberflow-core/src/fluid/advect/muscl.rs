@@ -168,9 +168,9 @@ fn flux(w: &MacVelocity, q: &[f32], lat: &[Lattice; 3], a: usize, b: usize, p: [
     side_flux(vals, v, eps2)
 }
 
-/// One Euler stage blended with what `out` holds: `out = α·out + (1 − α)·(q − (h/dx)·Σ_b (F₊ − F₋))`
-/// (each face reads only its own value of `out`; α = 0 overwrites it), on every free face;
-/// fixed faces copy `q`.
+/// One Euler stage blended with what `out` holds: `out = α·out + (1 − α)·(q − (h/dx)·Σ_b (F₊ − F₋))`,
+/// computed as `out + (1 − α)·((q − out) − (h/dx)·Σ_b (F₊ − F₋))` (each face reads only its own
+/// value of `out`; α = 0 overwrites it), on every free face; fixed faces copy `q`.
 #[allow(clippy::too_many_arguments)]
 fn stage(
     w: &MacVelocity,
@@ -203,10 +203,13 @@ fn stage(
                     div += flux(w, qa, lat, a, b, p, eps2) - flux(w, qa, lat, a, b, m, eps2);
                 }
                 let next = qa[f] - k * div;
+                // The blend as an increment of `out`: a single rounding at the field's own
+                // magnitude per stage (the difference `q − out` is exact for close values), so
+                // the stages add no more round-off to the total momentum than Euler steps.
                 *oi = if alpha == 0.0 {
                     next
                 } else {
-                    alpha * *oi + (1.0 - alpha) * next
+                    *oi + (1.0 - alpha) * ((qa[f] - *oi) - k * div)
                 };
             }
         });
