@@ -130,19 +130,6 @@ fn halving_the_time_step_changes_the_semi_lagrangian_results_at_first_order() {
     }
 }
 
-/// The flux form's time step alone refined on the decaying flow at 64³ (dt of CFL 0.5 halved
-/// twice, to 50% decay), about 45 min on 2 cores:
-/// `cargo test --release -p fiberflow-core --test beltrami_flow flux_form -- --ignored --nocapture`.
-/// A method of lines, so the difference between successive halvings is the step's time error,
-/// which must fall at least 3× (second order). Its cheap counterpart, inviscid at 32³ to
-/// t = 1 s, runs by default (`tests/beltrami_time_order.rs`).
-#[test]
-#[ignore]
-fn halving_the_time_step_changes_the_flux_form_result_at_second_order_at_64() {
-    let (_, d) = halvings(64, AdvectionScheme::Conservative);
-    assert!(d[0] >= 3.0 * d[1], "successive differences {:.3e}, {:.3e}", d[0], d[1]);
-}
-
 #[test]
 fn the_default_schemes_are_within_half_a_percent_at_64_and_converge_at_second_order() {
     let d = fiberflow_core::fluid::FluidParams::default();
