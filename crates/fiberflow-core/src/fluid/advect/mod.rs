@@ -40,7 +40,7 @@ pub enum AdvectionScheme {
     Bfecc,
     /// Explicit upwind finite differences (Foster & Metaxas 1996); CFL-limited.
     FosterMetaxas,
-    /// Flux-form finite volumes, MUSCL-limited Kurganov–Tadmor flux, SSP-RK2 substepped to a
+    /// Flux-form finite volumes, MUSCL-limited Kurganov–Tadmor flux, SSP-RK3 substepped to a
     /// Courant number of 0.5: conserves momentum ([`muscl`]).
     Conservative,
     /// Advection switched off (Stokes flow).
@@ -173,7 +173,11 @@ pub fn advect(
             std::mem::swap(vel, tmp2);
         }
         AdvectionScheme::Conservative => {
-            muscl::advect(vel, phi, tmp2, tmp1, masks, periodic, dt);
+            // The field to advect in `src`, which the scheme consumes as a stage field.
+            if source == Source::Vel {
+                copy_into(src, vel);
+            }
+            muscl::advect(vel, src, tmp2, tmp1, masks, periodic, dt);
             std::mem::swap(vel, tmp2);
         }
         AdvectionScheme::FosterMetaxas => {
