@@ -89,10 +89,10 @@ use broad_phase::{Aabb, BroadPhase};
 use implicit::{ImplicitWorkspace, Setup};
 use passes::{last_pass_weights, limit_overshoot, prepare_implicit};
 use rayon::prelude::*;
-use response::{project_pair, project_surface, Applied, Lazy, Particles, Surface, Touch};
+use response::{project_pair, project_surface, Applied, Lazy, Particles, Surface};
 use serde::{Deserialize, Serialize};
 use substeps::{replay, substep_count};
-use sweeps::Sweeps;
+use sweeps::{full_sweep, record, Sweeps, Walls};
 use verlet::VerletList;
 
 /// Contact parameters (SI). Defaults: off, so a simulation without a `contact` table is unchanged.
@@ -471,6 +471,12 @@ fn project(
         Surface::Wall { .. } => params.friction,
         Surface::Obstacle(k) => params.obstacle_friction.get(k).copied().unwrap_or(params.friction),
     };
+    let walls = Walls {
+        extent: env.extent,
+        obstacles: env.obstacles,
+        mu_of,
+        thickness: th,
+    };
     let mut contacts = 0;
     // After the first pass, with one substep, only the constraints of the particles the response
     // moved, and those in contact at the last sweep, need a visit in the first sweep.
@@ -502,13 +508,6 @@ fn project(
             shifted: &mut ws.shifted,
             track: false,
         };
-        let record = |touch: Touch, free: &mut f32, moved: f32| match touch {
-            Touch::Contact => 1,
-            Touch::Apart(gap) => {
-                *free = if gap > tol { moved + 0.5 * (gap - tol) } else { 0.0 };
-                0
-            }
-        };
         for it in 0..params.iterations {
             p.logging = k == substeps && it + 1 == params.iterations;
             // The next sweep (a later one of the substep, or the next pass's first) takes the
@@ -517,7 +516,7 @@ fn project(
             // sweep and full sweeps cost less than the bookkeeping.
             let list_next = substeps == 1;
             p.track = list_next;
-            let mut visit = |id: usize, moved_now: &mut Vec<u32>| {
+            let visit = |id: usize, moved_now: &mut Vec<u32>| {
                 let c = if let Some(q) = pairs.get(id) {
                     let q = q.map(|x| x as usize);
                     let moved = p.moved[q[0]] + p.moved[q[1]] + p.moved[q[2]] + p.moved[q[3]];
@@ -525,16 +524,16 @@ fn project(
                         return 0;
                     }
                     let touch = project_pair(&mut p, id, [q[0], q[1]], [q[2], q[3]], th);
-                    record(touch, &mut free[id], moved)
+                    record(touch, &mut free[id], moved, tol)
                 } else {
                     let (i, s) = surfaces[id - pairs.len()];
-                    let (mu, i) = (mu_of(s), i as usize);
+                    let (mu, i) = ((walls.mu_of)(s), i as usize);
                     let moved = p.moved[i];
                     if moved < free[id] {
                         return 0;
                     }
                     let touch = project_surface(&mut p, id, i, s, env.extent, env.obstacles, mu, th);
-                    record(touch, &mut free[id], moved)
+                    record(touch, &mut free[id], moved, tol)
                 };
                 moved_now.append(p.shifted);
                 c
@@ -544,8 +543,7 @@ fn project(
                 let full = it == 0 && !carried;
                 ws.sweeps.sweep(full, true, total, visit)
             } else {
-                let mut none = Vec::new();
-                (0..total).map(|id| visit(id, &mut none)).sum()
+                full_sweep(&mut p, pairs, surfaces, free, tol, &walls)
             };
             if it == 0 && k == substeps {
                 contacts = count as usize;

@@ -188,7 +188,7 @@ pub(crate) enum Touch {
 }
 
 /// Project the capsule pair `(a, b)`–`(c, d)` (particle indices), constraint `id`.
-#[inline]
+#[inline(always)]
 pub(crate) fn project_pair(p: &mut Particles, id: usize, seg1: [usize; 2], seg2: [usize; 2], thickness: f32) -> Touch {
     let [a, b] = seg1;
     let [c, d] = seg2;

@@ -8,9 +8,12 @@
 //! increasing order as a full sweep (a constraint whose particle is moved by one earlier in the
 //! sweep is visited later in the same sweep). Every other constraint would do nothing, so the
 //! result is that of full sweeps, bitwise. In a dense tangle the first sweep finds a few percent
-//! of the candidates in contact, and the later sweeps cost in proportion to them.
+//! of the candidates in contact, and the later sweeps cost in proportion to them. With several
+//! substeps (fast relative motion) most candidates move in every sweep, and [`full_sweep`] visits
+//! them all in the same order without that bookkeeping.
 
-use super::response::Surface;
+use super::response::{project_pair, project_surface, Particles, Surface, Touch};
+use crate::grid::Obstacle;
 
 /// Which constraints each particle belongs to, and the constraints due in the coming sweep.
 #[derive(Clone, Debug, Default)]
@@ -157,4 +160,61 @@ impl Sweeps {
             self.next[id / 64] |= 1u64 << (id % 64);
         }
     }
+}
+
+/// The outcome of a constraint's visit: 1 in contact, else 0, with its skip bound `free` set (a
+/// constraint apart by `gap` is skipped until its particles' summed path `moved` has grown by half
+/// the gap less the round-off margin `tol`).
+#[inline]
+pub(super) fn record(touch: Touch, free: &mut f32, moved: f32, tol: f32) -> u32 {
+    match touch {
+        Touch::Contact => 1,
+        Touch::Apart(gap) => {
+            *free = if gap > tol { moved + 0.5 * (gap - tol) } else { 0.0 };
+            0
+        }
+    }
+}
+
+/// The surfaces a particle can touch: the domain's extent and obstacles, the friction of each
+/// surface, the contact margin.
+pub(super) struct Walls<'a, F: Fn(Surface) -> f32> {
+    pub extent: [f32; 3],
+    pub obstacles: &'a [Obstacle],
+    pub mu_of: F,
+    pub thickness: f32,
+}
+
+/// One full Gauss–Seidel sweep over the capsule pairs `quads` then the particle–surface pairs,
+/// each skipped while its particles have not moved past its bound in `free` (see [`record`]).
+/// Returns the constraints in contact.
+pub(super) fn full_sweep<F: Fn(Surface) -> f32>(
+    p: &mut Particles,
+    quads: &[[u32; 4]],
+    surfaces: &[(u32, Surface)],
+    free: &mut [f32],
+    tol: f32,
+    walls: &Walls<F>,
+) -> u32 {
+    let th = walls.thickness;
+    let mut count = 0;
+    for (id, q) in quads.iter().enumerate() {
+        let q = q.map(|x| x as usize);
+        let moved = p.moved[q[0]] + p.moved[q[1]] + p.moved[q[2]] + p.moved[q[3]];
+        if moved < free[id] {
+            continue;
+        }
+        let touch = project_pair(p, id, [q[0], q[1]], [q[2], q[3]], th);
+        count += record(touch, &mut free[id], moved, tol);
+    }
+    for (k, &(i, s)) in surfaces.iter().enumerate() {
+        let (id, mu, i) = (quads.len() + k, (walls.mu_of)(s), i as usize);
+        let moved = p.moved[i];
+        if moved < free[id] {
+            continue;
+        }
+        let touch = project_surface(p, id, i, s, walls.extent, walls.obstacles, mu, th);
+        count += record(touch, &mut free[id], moved, tol);
+    }
+    count
 }
