@@ -5,8 +5,9 @@
 //! best of the steps, and the median), the contacts per segment (mean over the steps) and a hash of
 //! the final positions and velocities (equal hashes: bitwise equal results), for 8k and 127k
 //! segments by default, and the ratio of the per-segment costs (linear scaling gives 1). On Linux
-//! it also prints the CPU time of all threads per segment and step (mean over the steps), which a
-//! machine shared with other work leaves nearly unchanged where wall times are not.
+//! it also prints the CPU time of all threads per segment and step (mean over the steps, and over
+//! those after the first, which builds the candidate list), which a machine shared with other work
+//! leaves nearly unchanged where wall times are not.
 //!
 //! The random tangle starts with its capsules overlapping. By default its overlaps are first
 //! removed with the particles held still (ten steps without gravity, velocities zeroed after each), so
@@ -87,17 +88,22 @@ fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse, fres
         let segments = f * (PARTICLES - 1);
         let (mut ws, mut cws) = (FiberWorkspace::default(), ContactWorkspace::default());
         let mut times = Vec::new();
-        let (mut contacts, mut substeps, mut cpu) = (0, 0, 0.0);
+        let (mut contacts, mut substeps, mut cpu, mut cpu_later) = (0, 0, 0.0, 0.0);
         for s in 0..STEPS {
             step_uncoupled(&mut fibers, &mut ws, &params, env, s as f64 * DT as f64, DT).unwrap();
             let (t0, c0) = (Instant::now(), cpu_seconds());
             let st = resolve(&mut fibers, &ws, &params, env, DT, &mut cws);
             times.push(t0.elapsed().as_secs_f64());
-            cpu += cpu_seconds() - c0;
+            let used = cpu_seconds() - c0;
+            cpu += used;
+            if s > 0 {
+                cpu_later += used;
+            }
             contacts += st.contacts;
             substeps = substeps.max(st.substeps);
         }
         let cpu = cpu * 1e6 / (STEPS * segments) as f64;
+        let cpu_later = cpu_later * 1e6 / ((STEPS - 1) * segments) as f64;
         let per_segment_contacts = contacts as f64 / (STEPS * segments) as f64;
         let hash = fibers
             .pos
@@ -113,7 +119,7 @@ fn run(counts: &[usize], env: &FiberEnvironment, response: ContactResponse, fres
             times[times.len() / 2] * 1e6 / segments as f64,
         );
         println!(
-            "{f} fibers × {PARTICLES} ({segments} segments): contact {best:.3} µs/segment/step (median {med:.3}; CPU {cpu:.3}), {per_segment_contacts:.4} contacts per segment, ≤ {substeps} substeps, candidate list built {} times, hash {hash:016x}",
+            "{f} fibers × {PARTICLES} ({segments} segments): contact {best:.3} µs/segment/step (median {med:.3}; CPU {cpu:.3}, {cpu_later:.3} after the first step), {per_segment_contacts:.4} contacts per segment, ≤ {substeps} substeps, candidate list built {} times, hash {hash:016x}",
             cws.list_builds()
         );
         per_segment.push(cpu);
