@@ -6,7 +6,7 @@
 //! to `a`, at cell centres: the mean of the two `u_a` faces; on the others, at cell edges: the
 //! mean of the two `u_b` faces that meet there) and `q` the advected component there,
 //! reconstructed from each side by MUSCL (van Leer 1979): `q⁻ = q_m + ½σ_m`,
-//! `q⁺ = q_{m+1} − ½σ_{m+1}`, with van Albada's smooth limited slope `σ` ([`limited_slope`]). The
+//! `q⁺ = q_{m+1} − ½σ_{m+1}`, with van Albada's smooth limited slope `σ` (`limited_slope`). The
 //! flux is the Kurganov–Tadmor (2000, eq. 4.5) central flux `F = ½V(q⁻ + q⁺) − ½|V|(q⁺ − q⁻)`,
 //! which for this linear flux is the upwind flux of the limited reconstruction. Every side's
 //! flux enters the two volumes it separates with opposite signs, computed once by the same
