@@ -199,34 +199,43 @@ impl BroadPhase {
         }
         let (key, cell) = (&self.coarse, &self.fine);
         let (small, small_boxes, all, large) = (&self.small, &self.small_boxes, &self.all, &self.large);
-        let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|k| {
-                let (mut out, mut mine) = (Vec::new(), Vec::new());
-                for i in k * CHUNK..((k + 1) * CHUNK).min(n) {
-                    let bi = &boxes[i];
-                    mine.clear();
-                    let test = |j: usize, bj: &Aabb, mine: &mut Vec<(u32, u32)>| {
-                        if j > i && bi.overlaps(bj) && keep(i, j) {
-                            mine.push((key[j], j as u32));
-                        }
-                    };
-                    if is_large[i] {
-                        all.around(&coarse, key[i] as usize, |_, j| test(j, &boxes[j], &mut mine));
-                    } else {
-                        if any_large {
-                            large.around(&coarse, key[i] as usize, |_, j| test(j, &boxes[j], &mut mine));
-                        }
-                        small.around(&fine, cell[i] as usize, |at, j| test(j, &small_boxes[at], &mut mine));
-                    }
-                    mine.sort_unstable();
-                    out.extend(mine.iter().map(|&(_, j)| (i as u32, j)));
+        pairs_in_chunks(n, |i, mine| {
+            let bi = &boxes[i];
+            let test = |j: usize, bj: &Aabb, mine: &mut Vec<(u32, u32)>| {
+                if j > i && bi.overlaps(bj) && keep(i, j) {
+                    mine.push((key[j], j as u32));
                 }
-                out
-            })
-            .collect();
-        chunks.concat()
+            };
+            if is_large[i] {
+                all.around(&coarse, key[i] as usize, |_, j| test(j, &boxes[j], mine));
+            } else {
+                if any_large {
+                    large.around(&coarse, key[i] as usize, |_, j| test(j, &boxes[j], mine));
+                }
+                small.around(&fine, cell[i] as usize, |at, j| test(j, &small_boxes[at], mine));
+            }
+        })
     }
+}
+
+/// The pairs `(i, j)` of `n` boxes, `i` ascending and each `i`'s partners in the order of the
+/// keys `find(i, mine)` pushes with them as `(key, j)`; the boxes run in parallel chunks of
+/// [`CHUNK`], concatenated in order, so the result does not depend on the thread count.
+pub(super) fn pairs_in_chunks(n: usize, find: impl Fn(usize, &mut Vec<(u32, u32)>) + Sync) -> Vec<(u32, u32)> {
+    let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|k| {
+            let (mut out, mut mine) = (Vec::new(), Vec::new());
+            for i in k * CHUNK..((k + 1) * CHUNK).min(n) {
+                mine.clear();
+                find(i, &mut mine);
+                mine.sort_unstable();
+                out.extend(mine.iter().map(|&(_, j)| (i as u32, j)));
+            }
+            out
+        })
+        .collect();
+    chunks.concat()
 }
 
 #[cfg(test)]

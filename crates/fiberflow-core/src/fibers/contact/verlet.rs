@@ -15,8 +15,7 @@
 //! the skin within three steps (a tangle flying apart), the list is rebuilt every step and kept
 //! without a skin for the next eight builds at least: the grid's pairs are then used as they are.
 
-use super::broad_phase::{Aabb, BroadPhase, CHUNK};
-use rayon::prelude::*;
+use super::broad_phase::{pairs_in_chunks, Aabb, BroadPhase};
 
 /// The list and the boxes it was built from; scratch, never serialized.
 #[derive(Clone, Debug, Default)]
@@ -86,25 +85,14 @@ impl VerletList {
         let n = boxes.len();
         BroadPhase::keys(boxes, &mut self.keys);
         let (start, partners, keys) = (&self.start, &self.partners, &self.keys);
-        let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let (mut out, mut mine) = (Vec::new(), Vec::new());
-                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    let bi = &boxes[i];
-                    mine.clear();
-                    for &j in &partners[start[i] as usize..start[i + 1] as usize] {
-                        if bi.overlaps(&boxes[j as usize]) {
-                            mine.push((keys[j as usize], j));
-                        }
-                    }
-                    mine.sort_unstable();
-                    out.extend(mine.iter().map(|&(_, j)| (i as u32, j)));
+        pairs_in_chunks(n, |i, mine| {
+            let bi = &boxes[i];
+            for &j in &partners[start[i] as usize..start[i + 1] as usize] {
+                if bi.overlaps(&boxes[j as usize]) {
+                    mine.push((keys[j as usize], j));
                 }
-                out
-            })
-            .collect();
-        chunks.concat()
+            }
+        })
     }
 
     /// The largest `m₁ + m₂` over the axes since the build, and the margin for the f32
