@@ -33,10 +33,16 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untype
 def test_paraview_opens_the_run(run_dir) -> None:  # type: ignore[no-untyped-def]
     out, sim, times = run_dir
     inflow = float(sim.inflow_speed)
-    r = subprocess.run(["xvfb-run", "-a", "pvpython", str(HERE / "pvpython_open_run.py"), str(out), "hair-in-current"],
-                       capture_output=True, text=True, timeout=600, env={"FF_CONTOUR": repr(0.9 * inflow),
-                                                                         "PATH": "/usr/bin:/bin", "HOME": "/tmp"})
-    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("FFJSON ")), None)
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", "pvpython", str(HERE / "pvpython_open_run.py"), str(out),
+           "hair-in-current"]
+    env = {"FF_CONTOUR": repr(0.9 * inflow), "PATH": "/usr/bin:/bin", "HOME": "/tmp"}
+    for _ in range(2):
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+        line = next((ln for ln in r.stdout.splitlines() if ln.startswith("FFJSON ")), None)
+        # A virtual X server that is not ready aborts ParaView while it opens its render window,
+        # before the script runs: that start-up is tried once more.
+        if line is not None or "CreateAWindow" not in r.stderr:
+            break
     assert line is not None, r.stdout[-2000:] + r.stderr[-2000:]
     d = json.loads(line[len("FFJSON "):])
     assert d["times"] == times == [0.0, 0.1, 0.2]
